@@ -1,0 +1,24 @@
+//! Typed errors: each says what is wrong and where, so a user can act on it.
+
+use thiserror::Error;
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum MeccanoError {
+    /// An index array refers to a vertex that does not exist.
+    #[error("{what} {element} refers to vertex {vertex}, but there are only {n_vertices} vertices")]
+    IndexOutOfRange { what: &'static str, element: usize, vertex: u64, n_vertices: usize },
+
+    /// An array has the wrong shape (e.g. a tetrahedron list that is not #T by 4).
+    #[error("{what} must be {expected}, got {got}")]
+    BadShape { what: &'static str, expected: String, got: String },
+
+    /// A coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate ({x}, {y}, {z})")]
+    NonFiniteCoordinate { vertex: usize, x: f64, y: f64, z: f64 },
+
+    /// Input that is well-formed but cannot be used for the requested operation.
+    #[error("{0}")]
+    InvalidInput(String),
+}
+
+pub type Result<T> = std::result::Result<T, MeccanoError>;

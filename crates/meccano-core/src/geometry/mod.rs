@@ -1,0 +1,28 @@
+//! Geometry shared by every stage: exact orientation predicates and tetrahedron quality.
+
+pub mod predicates;
+pub mod quality;
+pub mod tet_mesh;
+
+/// A point in R^3.
+pub type Point3 = [f64; 3];
+
+#[inline]
+pub fn sub(a: Point3, b: Point3) -> Point3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
+pub fn dot(a: Point3, b: Point3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+pub fn cross(a: Point3, b: Point3) -> Point3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+#[inline]
+pub fn norm(a: Point3) -> f64 {
+    dot(a, a).sqrt()
+}

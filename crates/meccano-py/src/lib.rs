@@ -1,0 +1,17 @@
+//! The `meccano._core` extension module: numpy arrays in, numpy arrays out.
+//! The Python package (`python/meccano`) wraps these in the public API; nothing here is meant
+//! to be called by users directly. One file per engine module.
+
+use pyo3::prelude::*;
+
+mod convert;
+mod quality;
+
+pyo3::create_exception!(_core, MeccanoError, pyo3::exceptions::PyValueError, "Invalid input to a meccano operation.");
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
+    quality::register(m)?;
+    Ok(())
+}

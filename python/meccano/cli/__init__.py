@@ -1,0 +1,30 @@
+"""The ``meccano`` command line: one module per subcommand, each with ``add_parser`` and ``run``."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .._core import MeccanoError
+from . import quality as quality_cmd
+
+COMMANDS = [quality_cmd]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="meccano", description="Tetrahedral meshing by the meccano method.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for cmd in COMMANDS:
+        cmd.add_parser(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except MeccanoError as e:
+        print(f"meccano {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"meccano {args.command}: error: {e}", file=sys.stderr)
+        return 2
