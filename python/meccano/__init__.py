@@ -3,6 +3,7 @@
 The public API works on numpy arrays; files go through :mod:`meccano.io` (meshio underneath).
 """
 from ._core import MeccanoError
+from . import io
 from .quality import quality_report, tet_quality
 
 __all__ = ["MeccanoError", "quality_report", "tet_quality"]

@@ -30,17 +30,32 @@ def atomic_output(path, write):
         raise
 
 
-def read_tet_mesh(path):
-    """Read any meshio-readable tetrahedral mesh. Returns (points #P by 3, tets #T by 4)."""
+def read_meshio(path):
+    """meshio.read with every failure turned into a MeshReadError naming the file.
+
+    meshio raises many exception types on malformed files, prints to stdout and, when no reader
+    accepts a file, calls sys.exit; none of that may reach a user of meccano."""
+    import contextlib
+    import io as _io
+
     import meshio
 
     path = Path(path)
     if not path.is_file():
         raise MeshReadError(f"{path}: no such file")
+    chatter = _io.StringIO()
     try:
-        m = meshio.read(path)
-    except Exception as e:  # meshio raises many types; the user needs the file and the reason
-        raise MeshReadError(f"{path}: cannot read as a mesh ({type(e).__name__}: {e})") from None
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+            return meshio.read(path)
+    except (Exception, SystemExit) as e:
+        why = str(e) if not isinstance(e, SystemExit) else chatter.getvalue().strip().replace("\n", " ")
+        raise MeshReadError(f"{path}: cannot read as a mesh ({why or type(e).__name__})") from None
+
+
+def read_tet_mesh(path):
+    """Read any meshio-readable tetrahedral mesh. Returns (points #P by 3, tets #T by 4)."""
+    path = Path(path)
+    m = read_meshio(path)
     tets = [c.data for c in m.cells if c.type == "tetra"]
     if not tets:
         kinds = ", ".join(sorted({c.type for c in m.cells})) or "none"
