@@ -32,17 +32,6 @@ impl TetMesh {
         boundary_faces(&self.tets)
     }
 
-    /// Number of distinct vertices on the boundary faces.
-    pub fn boundary_node_count(&self) -> usize {
-        let mut on = vec![false; self.points.len()];
-        for f in self.boundary_faces() {
-            for v in f {
-                on[v as usize] = true;
-            }
-        }
-        on.iter().filter(|&&b| b).count()
-    }
-
     /// Whether more than half the elements are negatively oriented (some generators, e.g.
     /// NETGEN, list tetrahedra that way).
     pub fn mostly_negative(&self) -> bool {
@@ -66,34 +55,67 @@ impl TetMesh {
 /// Faces of a tetrahedron (v0..v3), outward for positive orientation.
 pub const TET_FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
 
-/// Faces that appear in exactly one tetrahedron (a face in three or more is also reported
-/// once per extra occurrence; conforming meshes have none).
+/// Faces that appear in exactly one tetrahedron, as oriented in it (outward for a positive
+/// element), ordered by their sorted vertex triple so the result is deterministic. A face in
+/// three or more elements (a non-conforming mesh) is not reported.
+///
+/// Faces are bucketed by their smallest vertex (a counting sort) and matched inside each
+/// bucket; that is linear in the mesh size apart from the tiny per-vertex sorts.
 pub fn boundary_faces(tets: &[[u32; 4]]) -> Vec<[u32; 3]> {
-    let mut faces: Vec<([u32; 3], [u32; 3])> = tets
-        .par_iter()
-        .flat_map_iter(|t| {
-            TET_FACES.iter().map(move |f| {
-                let o = [t[f[0]], t[f[1]], t[f[2]]];
-                let mut k = o;
-                k.sort_unstable();
-                (k, o)
-            })
-        })
-        .collect();
-    faces.par_sort_unstable();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < faces.len() {
-        let mut j = i + 1;
-        while j < faces.len() && faces[j].0 == faces[i].0 {
-            j += 1;
+    let n_vertices = tets.iter().flatten().max().map_or(0, |&m| m as usize + 1);
+    let sorted_face = |t: &[u32; 4], f: &[usize; 3]| {
+        let mut k = [t[f[0]], t[f[1]], t[f[2]]];
+        k.sort_unstable();
+        k
+    };
+    let mut start = vec![0u32; n_vertices + 1];
+    for t in tets {
+        for f in &TET_FACES {
+            start[sorted_face(t, f)[0] as usize + 1] += 1;
         }
-        if j - i == 1 {
-            out.push(faces[i].1);
-        }
-        i = j;
     }
-    out
+    for v in 0..n_vertices {
+        start[v + 1] += start[v];
+    }
+    // (second vertex, third vertex, face id = 4 * tet + local face), grouped by first vertex.
+    let mut fill = start.clone();
+    let mut bucket = vec![(0u32, 0u32, 0u32); 4 * tets.len()];
+    for (ti, t) in tets.iter().enumerate() {
+        for (fi, f) in TET_FACES.iter().enumerate() {
+            let k = sorted_face(t, f);
+            let slot = &mut fill[k[0] as usize];
+            bucket[*slot as usize] = (k[1], k[2], (4 * ti + fi) as u32);
+            *slot += 1;
+        }
+    }
+    let mut chunks: Vec<&mut [(u32, u32, u32)]> = Vec::with_capacity(n_vertices);
+    let mut rest = bucket.as_mut_slice();
+    for v in 0..n_vertices {
+        let (head, tail) = rest.split_at_mut((start[v + 1] - start[v]) as usize);
+        chunks.push(head);
+        rest = tail;
+    }
+    chunks
+        .into_par_iter()
+        .flat_map_iter(|b| {
+            b.sort_unstable();
+            let mut out = Vec::new();
+            let mut i = 0;
+            while i < b.len() {
+                let mut j = i + 1;
+                while j < b.len() && (b[j].0, b[j].1) == (b[i].0, b[i].1) {
+                    j += 1;
+                }
+                if j - i == 1 {
+                    let id = b[i].2 as usize;
+                    let (t, f) = (&tets[id / 4], &TET_FACES[id % 4]);
+                    out.push([t[f[0]], t[f[1]], t[f[2]]]);
+                }
+                i = j;
+            }
+            out.into_iter()
+        })
+        .collect()
 }
 
 /// The paper's Table 1 for a mesh: sizes and quality statistics.
@@ -110,23 +132,21 @@ pub struct MeshReport {
 /// Measure a mesh. With `auto_orient`, a mesh whose elements are mostly negative is flipped
 /// first (and the report says so); inverted then means "against the majority".
 pub fn mesh_report(mesh: &TetMesh, auto_orient: bool) -> MeshReport {
-    let flipped = auto_orient && mesh.mostly_negative();
-    let owned;
-    let m = if flipped {
+    let (mut q, mut inv) = mesh_quality(&mesh.points, &mesh.tets);
+    let n_inv = inv.iter().filter(|&&b| b).count();
+    // Only a mesh that is mostly inverted can be mostly negative; check it then, and only then.
+    let flipped = auto_orient && 2 * n_inv > mesh.tets.len() && mesh.mostly_negative();
+    if flipped {
         let mut c = mesh.clone();
         c.flip_orientation();
-        owned = c;
-        &owned
-    } else {
-        mesh
-    };
-    let (q, inv) = mesh_quality(&m.points, &m.tets);
-    let bf = boundary_faces(&m.tets);
-    let mut on = vec![false; m.points.len()];
+        (q, inv) = mesh_quality(&c.points, &c.tets);
+    }
+    let bf = boundary_faces(&mesh.tets);
+    let mut on = vec![false; mesh.points.len()];
     bf.iter().flatten().for_each(|&v| on[v as usize] = true);
     MeshReport {
-        nodes: m.points.len(),
-        tets: m.tets.len(),
+        nodes: mesh.points.len(),
+        tets: mesh.tets.len(),
         boundary_nodes: on.iter().filter(|&&b| b).count(),
         boundary_faces: bf.len(),
         orientation_flipped: flipped,
@@ -153,6 +173,53 @@ mod tests {
         assert_eq!(r.boundary_faces, 12);
         assert_eq!(r.boundary_nodes, 8);
         assert!((r.quality.q1.min - 0.755_953).abs() < 1e-6);
+    }
+
+    fn kuhn_grid(n: u32) -> Vec<[u32; 4]> {
+        let cube = kuhn_cube().tets;
+        let id = |i: u32, j: u32, k: u32| (i * (n + 1) + j) * (n + 1) + k;
+        let mut tets = Vec::new();
+        for (i, j, k) in (0..n).flat_map(|i| (0..n).flat_map(move |j| (0..n).map(move |k| (i, j, k)))) {
+            let corner = |c: u32| id(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
+            tets.extend(cube.iter().map(|t| t.map(corner)));
+        }
+        tets
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn boundary_faces_match_naive_count(keep in proptest::collection::vec(proptest::bool::weighted(0.7), 162)) {
+            let tets: Vec<[u32; 4]> = kuhn_grid(3).into_iter().zip(&keep).filter(|(_, &k)| k).map(|(t, _)| t).collect();
+            let mut count = std::collections::HashMap::new();
+            for t in &tets {
+                for f in &TET_FACES {
+                    let mut k = [t[f[0]], t[f[1]], t[f[2]]];
+                    k.sort_unstable();
+                    *count.entry(k).or_insert(0) += 1;
+                }
+            }
+            let mut naive: Vec<[u32; 3]> = count.into_iter().filter(|(_, c)| *c == 1).map(|(k, _)| k).collect();
+            naive.sort_unstable();
+            let fast = boundary_faces(&tets);
+            let mut keys: Vec<[u32; 3]> = fast.iter().map(|f| { let mut k = *f; k.sort_unstable(); k }).collect();
+            proptest::prop_assert!(keys.windows(2).all(|w| w[0] < w[1]), "sorted and unique");
+            keys.sort_unstable();
+            proptest::prop_assert_eq!(keys, naive);
+        }
+    }
+
+    #[test]
+    fn grid_boundary_faces_point_outward() {
+        let tets = kuhn_grid(3);
+        let pts: Vec<Point3> = (0..64u32).map(|v| [(v / 16) as f64, ((v / 4) % 4) as f64, (v % 4) as f64]).collect();
+        let faces = boundary_faces(&tets);
+        assert_eq!(faces.len(), 108);
+        for f in faces {
+            let [a, b, c] = f.map(|v| pts[v as usize]);
+            let n = super::super::cross(super::super::sub(b, a), super::super::sub(c, a));
+            let centre = [(a[0] + b[0] + c[0]) / 3.0 - 1.5, (a[1] + b[1] + c[1]) / 3.0 - 1.5, (a[2] + b[2] + c[2]) / 3.0 - 1.5];
+            assert!(super::super::dot(n, centre) > 0.0, "face {f:?} points inward");
+        }
     }
 
     #[test]
