@@ -1,5 +1,6 @@
 //! Geometry shared by every stage: exact orientation predicates and tetrahedron quality.
 
+pub mod distance;
 pub mod predicates;
 pub mod quality;
 pub mod tet_mesh;
