@@ -12,5 +12,6 @@
 
 pub mod error;
 pub mod geometry;
+pub mod mesher;
 
 pub use error::{MeccanoError, Result};

@@ -1,0 +1,209 @@
+//! Relocation of inner nodes after the boundary nodes are mapped onto the surface: the inner
+//! displacement is the discrete harmonic extension of the boundary displacement.
+//!
+//! The mapped mesh is tangled near the boundary; moving inner nodes by a smooth extension of
+//! the boundary motion undoes most of it before the optimizer starts (paper, Section 2).
+
+use crate::error::{MeccanoError, Result};
+use crate::geometry::Point3;
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+
+/// Harmonic extension of a boundary displacement into the mesh.
+///
+/// Inputs:
+///   points    #P by 3, the node positions before the move (e.g. in the meccano)
+///   tets      #T by 4, indices into points
+///   target    #P by 3, the new positions; only the entries of fixed nodes are read
+///   fixed     #P bools, true for nodes whose new position is prescribed (the boundary)
+/// Output: #P by 3 positions, equal to `target` on fixed nodes; every free node moves by the
+/// solution u of the graph-Laplacian problem  sum_{j ~ i} (u_i - u_j) = 0.
+///
+/// A free node with no path to a fixed node makes the system singular: that is an error
+/// (a disconnected piece of mesh), not a silent zero.
+pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point3], fixed: &[bool]) -> Result<Vec<Point3>> {
+    let n = points.len();
+    if target.len() != n || fixed.len() != n {
+        return Err(MeccanoError::BadShape { what: "target and fixed", expected: format!("{n} rows"), got: format!("{} and {}", target.len(), fixed.len()) });
+    }
+    let mut edges: Vec<(u32, u32)> = tets
+        .iter()
+        .flat_map(|t| [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)].map(|(a, b)| (t[a].min(t[b]), t[a].max(t[b]))))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+
+    if let Some(v) = first_unreachable_free_node(n, &edges, fixed) {
+        return Err(MeccanoError::InvalidInput(format!(
+            "inner-node relocation: node {v} at {:?} is not connected to the boundary through mesh edges",
+            points[v]
+        )));
+    }
+    // Free nodes are numbered 0..m in the system.
+    let mut slot = vec![u32::MAX; n];
+    let mut m = 0usize;
+    for i in 0..n {
+        if !fixed[i] {
+            slot[i] = m as u32;
+            m += 1;
+        }
+    }
+    let mut out = points.to_vec();
+    for i in 0..n {
+        if fixed[i] {
+            out[i] = target[i];
+        }
+    }
+    if m == 0 {
+        return Ok(out);
+    }
+    let disp = |i: usize| [0, 1, 2].map(|k| target[i][k] - points[i][k]);
+    let mut trip = Vec::with_capacity(2 * edges.len() + m);
+    let mut degree = vec![0.0f64; m];
+    let mut rhs = Mat::<f64>::zeros(m, 3);
+    for &(a, b) in &edges {
+        let (a, b) = (a as usize, b as usize);
+        for (i, j) in [(a, b), (b, a)] {
+            if fixed[i] {
+                continue;
+            }
+            let si = slot[i] as usize;
+            degree[si] += 1.0;
+            if fixed[j] {
+                let d = disp(j);
+                for k in 0..3 {
+                    rhs[(si, k)] += d[k];
+                }
+            } else if i < j {
+                // Lower triangle only: the Cholesky factorization reads one side.
+                trip.push(Triplet::new(slot[j] as usize, si, -1.0));
+            }
+        }
+    }
+    for (s, &d) in degree.iter().enumerate() {
+        trip.push(Triplet::new(s, s, d));
+    }
+    let lap = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
+        .map_err(|e| MeccanoError::InvalidInput(format!("relocation system: {e:?}")))?;
+    let llt = lap
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| MeccanoError::InvalidInput(format!("inner-node relocation: factorization failed ({e:?})")))?;
+    let u = llt.solve(&rhs);
+    for i in 0..n {
+        if !fixed[i] {
+            let s = slot[i] as usize;
+            out[i] = [0, 1, 2].map(|k| points[i][k] + u[(s, k)]);
+        }
+    }
+    if out.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(MeccanoError::InvalidInput("inner-node relocation produced non-finite positions".into()));
+    }
+    Ok(out)
+}
+
+/// A free node that no chain of edges links to a fixed node (the system would be singular).
+fn first_unreachable_free_node(n: usize, edges: &[(u32, u32)], fixed: &[bool]) -> Option<usize> {
+    let mut start = vec![0usize; n + 1];
+    for &(a, b) in edges {
+        start[a as usize + 1] += 1;
+        start[b as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut adj = vec![0u32; start[n]];
+    for &(a, b) in edges {
+        adj[fill[a as usize]] = b;
+        fill[a as usize] += 1;
+        adj[fill[b as usize]] = a;
+        fill[b as usize] += 1;
+    }
+    let mut seen = fixed.to_vec();
+    let mut stack: Vec<usize> = (0..n).filter(|&i| fixed[i]).collect();
+    while let Some(v) = stack.pop() {
+        for &w in &adj[start[v]..start[v + 1]] {
+            if !seen[w as usize] {
+                seen[w as usize] = true;
+                stack.push(w as usize);
+            }
+        }
+    }
+    seen.iter().position(|&s| !s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(n: u32) -> (Vec<Point3>, Vec<[u32; 4]>, Vec<bool>) {
+        let cube: [[u32; 4]; 6] = [[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [0, 6, 4, 7], [0, 4, 5, 7], [0, 5, 1, 7]];
+        let id = |i: u32, j: u32, k: u32| (i * (n + 1) + j) * (n + 1) + k;
+        let mut tets = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let corner = |c: u32| id(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
+                    tets.extend(cube.iter().map(|t| t.map(corner)));
+                }
+            }
+        }
+        let mut pts = Vec::new();
+        let mut fixed = Vec::new();
+        for i in 0..=n {
+            for j in 0..=n {
+                for k in 0..=n {
+                    pts.push([i, j, k].map(|c| c as f64 / n as f64));
+                    fixed.push([i, j, k].iter().any(|&c| c == 0 || c == n));
+                }
+            }
+        }
+        (pts, tets, fixed)
+    }
+
+    #[test]
+    fn affine_boundary_motion_is_reproduced_exactly_inside() {
+        // The graph Laplacian of a Kuhn grid reproduces affine maps: every inner node's
+        // neighbours are symmetric about it.
+        let (pts, tets, fixed) = grid(5);
+        let f = |p: Point3| [2.0 * p[0] + 0.3 * p[1] + 1.0, -p[1] + 0.5 * p[2], 0.2 * p[0] + 3.0 * p[2] - 2.0];
+        let target: Vec<Point3> = pts.iter().map(|&p| f(p)).collect();
+        let out = harmonic_relocation(&pts, &tets, &target, &fixed).unwrap();
+        for (o, t) in out.iter().zip(&target) {
+            for k in 0..3 {
+                assert!((o[k] - t[k]).abs() < 1e-10);
+            }
+        }
+    }
+
+    #[test]
+    fn inner_nodes_follow_a_spherical_boundary_and_stay_inside() {
+        let (pts, tets, fixed) = grid(6);
+        let target: Vec<Point3> = pts
+            .iter()
+            .map(|&p| {
+                let c = p.map(|x| x - 0.5);
+                let r = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt().max(1e-300);
+                c.map(|x| 0.5 * x / r)
+            })
+            .collect();
+        let out = harmonic_relocation(&pts, &tets, &target, &fixed).unwrap();
+        for (i, o) in out.iter().enumerate() {
+            let r = (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
+            if fixed[i] {
+                assert!((r - 0.5).abs() < 1e-12);
+            } else {
+                assert!(r < 0.5, "node {i} left the ball: r = {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn disconnected_free_nodes_are_an_error() {
+        let pts = vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let tets = vec![[0, 1, 2, 3]];
+        let e = harmonic_relocation(&pts, &tets, &pts, &[false; 4]).unwrap_err();
+        assert!(e.to_string().contains("not connected"), "{e}");
+    }
+}
