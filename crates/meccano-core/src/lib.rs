@@ -14,3 +14,4 @@ pub mod error;
 pub mod geometry;
 
 pub use error::{MeccanoError, Result};
+pub mod bisection;

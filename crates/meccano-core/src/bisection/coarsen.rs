@@ -1,0 +1,177 @@
+//! Coarsening: the inverse of a patch bisection (ALBERTA's `coarsen_3d`).
+//!
+//! A midpoint node m of edge E is removed, and every parent bisected at E becomes a leaf again,
+//! only when all the leaves containing m are children of parents bisected at E, both children
+//! of each such parent are leaves, and all of them are marked. The check walks around the half
+//! edge (v0, m): when it succeeds the parents form the whole refinement patch of E, so merging
+//! them all at once maps a conforming mesh to a conforming mesh. A mark is a permission, not
+//! a command: a rejected patch is left as it is.
+
+use super::forest::{Forest, NodeHook, NONE};
+use super::{Result, CHILD_FACE_OF_PARENT};
+
+/// What one [`Forest::coarsen`] call did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CoarsenReport {
+    /// Elements that became leaves again, in increasing id order.
+    pub merged_parents: Vec<u32>,
+    /// Number of leaves removed (= number of merged parents).
+    pub removed_leaves: usize,
+    /// Number of nodes removed.
+    pub removed_nodes: usize,
+}
+
+/// A growable bit set over element ids.
+struct Marks(Vec<u64>);
+impl Marks {
+    fn new(n: usize) -> Marks {
+        Marks(vec![0; n.div_ceil(64)])
+    }
+    #[inline]
+    fn get(&self, e: u32) -> bool {
+        let w = (e >> 6) as usize;
+        w < self.0.len() && self.0[w] >> (e & 63) & 1 == 1
+    }
+    #[inline]
+    fn set(&mut self, e: u32, on: bool) {
+        let w = (e >> 6) as usize;
+        if w >= self.0.len() {
+            self.0.resize(w + 1, 0);
+        }
+        if on {
+            self.0[w] |= 1 << (e & 63);
+        } else {
+            self.0[w] &= !(1 << (e & 63));
+        }
+    }
+}
+
+impl Forest {
+    /// The coarsening patch of parent `p` (all parents bisected at the same edge), if every
+    /// condition holds: both children of each are marked leaves and no other leaf uses the
+    /// midpoint.
+    fn coarsening_patch(&self, p: u32, marks: &Marks, leaves_around: &mut Vec<u32>, out: &mut Vec<u32>) -> bool {
+        let c0 = self.child[p as usize];
+        let m = self.verts[c0 as usize][3];
+        let a = self.verts[p as usize][0];
+        self.edge_patch(c0, a, m, leaves_around);
+        out.clear();
+        for &l in leaves_around.iter() {
+            // A leaf holding m as its newest vertex is a child of a parent bisected at m's edge.
+            if self.verts[l as usize][3] != m {
+                return false;
+            }
+            let q = self.parent[l as usize];
+            let qc = self.child[q as usize];
+            if !(self.is_leaf(qc) && self.is_leaf(qc + 1) && marks.get(qc) && marks.get(qc + 1)) {
+                return false;
+            }
+            out.push(q);
+        }
+        true
+    }
+
+    /// Merges a coarsening patch: its parents become leaves, their midpoint disappears.
+    fn merge_patch(&mut self, patch: &[u32], hook: &mut impl NodeHook, new_neigh: &mut Vec<[u32; 4]>) {
+        new_neigh.clear();
+        for &q in patch {
+            let qu = q as usize;
+            let t = self.element_type(q) as usize;
+            let c = self.child[qu];
+            let mut nb = [NONE; 4];
+            for k in 0..2usize {
+                let cn = self.neigh[c as usize + k];
+                for j in 1..4 {
+                    let f = CHILD_FACE_OF_PARENT[t][k][j].expect("faces 1..3 lie in parent faces");
+                    let n = cn[j];
+                    // Halves of faces containing the edge border another patch child.
+                    nb[f] = if f >= 2 && n != NONE { self.parent[n as usize] } else { n };
+                }
+            }
+            new_neigh.push(nb);
+        }
+        let m = self.verts[self.child[patch[0] as usize] as usize][3];
+        for (i, &q) in patch.iter().enumerate() {
+            let nb = new_neigh[i];
+            let c = self.child[q as usize];
+            for f in 0..2 {
+                let n = nb[f];
+                if n != NONE {
+                    let nn = &mut self.neigh[n as usize];
+                    for x in nn.iter_mut() {
+                        if *x == c || *x == c + 1 {
+                            *x = q;
+                        }
+                    }
+                }
+            }
+            self.neigh[q as usize] = nb;
+            self.free_children(q);
+        }
+        self.remove_node(m, hook);
+    }
+
+    /// Coarsens marked leaves by up to `levels` generations.
+    ///
+    /// Inputs: `marked` #M leaf ids allowed to disappear (any order, repeats allowed);
+    /// `levels` how many sweeps: after a sweep, merged parents count as marked for the next.
+    /// Output: what was merged. Errors: a mark that is not a current leaf (nothing changes).
+    /// Refining leaves and then coarsening exactly the leaves created, one level per call
+    /// until nothing merges, gives back the original forest and leaf mesh.
+    pub fn coarsen(&mut self, marked: &[u32], levels: u32) -> Result<CoarsenReport> {
+        self.coarsen_with(marked, levels, &mut ())
+    }
+
+    /// [`Forest::coarsen`] with a hook told about every node removed.
+    pub fn coarsen_with(&mut self, marked: &[u32], levels: u32, hook: &mut impl NodeHook) -> Result<CoarsenReport> {
+        for &e in marked {
+            self.check_leaf(e as u64)?;
+        }
+        let mut marks = Marks::new(self.n_element_slots());
+        let mut current: Vec<u32> = marked.to_vec();
+        current.sort_unstable();
+        current.dedup();
+        for &e in &current {
+            marks.set(e, true);
+        }
+        let mut report = CoarsenReport::default();
+        let (mut around, mut patch, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..levels {
+            let mut merged = Vec::new();
+            for &l in &current {
+                let p = self.parent[l as usize];
+                // Each pair is tried from its first child only.
+                if p == NONE || !self.is_leaf(l) || self.child[p as usize] != l {
+                    continue;
+                }
+                if !self.coarsening_patch(p, &marks, &mut around, &mut patch) {
+                    continue;
+                }
+                for &q in &patch {
+                    let c = self.child[q as usize];
+                    marks.set(c, false);
+                    marks.set(c + 1, false);
+                }
+                self.merge_patch(&patch, hook, &mut scratch);
+                report.removed_nodes += 1;
+                merged.extend_from_slice(&patch);
+            }
+            if merged.is_empty() {
+                break;
+            }
+            for &q in &merged {
+                marks.set(q, true);
+            }
+            report.removed_leaves += merged.len();
+            report.merged_parents.extend_from_slice(&merged);
+            current.retain(|&e| marks.get(e) && self.is_leaf(e));
+            current.extend_from_slice(&merged);
+            current.sort_unstable();
+        }
+        // A parent merged in one sweep and merged away in a later one is no leaf any more.
+        report.merged_parents.retain(|&e| self.is_leaf(e));
+        report.merged_parents.sort_unstable();
+        self.trim();
+        Ok(report)
+    }
+}
