@@ -158,36 +158,41 @@ fn torus() -> Vec<[i32; 3]> {
 
 #[derive(Debug, Clone)]
 enum Op {
-    /// Refine the leaves within `radius` of a point (coordinates in cube units, scaled).
-    Refine { centre: [f64; 3], radius: f64 },
+    /// Refine the leaves whose centroid is within `radius` of the centroid of leaf
+    /// `pick % #leaves`, `times` times.
+    Refine { pick: usize, radius: f64, times: u32 },
     /// Coarsen a pseudo-random subset of the leaves (every `stride`-th), `levels` sweeps.
     Coarsen { offset: usize, stride: usize, levels: u32 },
 }
 
 fn op_strategy() -> impl Strategy<Value = Op> {
     prop_oneof![
-        3 => ([0.0..3.0f64, 0.0..3.0f64, 0.0..2.0f64], 0.05..0.6f64)
-            .prop_map(|(centre, radius)| Op::Refine { centre, radius }),
+        3 => (0usize..1_000_000, 0.0..0.6f64, 1u32..4).prop_map(|(pick, radius, times)| Op::Refine { pick, radius, times }),
         2 => (0usize..5, 1usize..4, 1u32..3).prop_map(|(offset, stride, levels)| Op::Coarsen { offset, stride, levels }),
     ]
 }
 
 fn apply(f: &mut Forest, op: &Op) {
     match op {
-        Op::Refine { centre, radius } => {
+        Op::Refine { pick, radius, times } => {
             if f.n_leaves() > 12_000 {
                 return;
             }
-            let marked: Vec<u32> = f
-                .leaves()
+            let centroid = |e: u32| -> [f64; 3] {
+                let v = f.vertices(e).map(|n| f.node_coords(n));
+                [0, 1, 2].map(|a| v.iter().map(|p| p[a]).sum::<f64>() / 4.0)
+            };
+            let leaves = f.leaves();
+            let centre = centroid(leaves[pick % leaves.len()]);
+            let marked: Vec<u32> = leaves
                 .into_iter()
                 .filter(|&e| {
-                    let v = f.vertices(e).map(|n| f.node_coords(n));
-                    let c: Vec<f64> = (0..3).map(|a| v.iter().map(|p| p[a]).sum::<f64>() / 4.0).collect();
-                    (0..3).map(|a| (c[a] - centre[a]).powi(2)).sum::<f64>() < radius * radius
+                    let c = centroid(e);
+                    (0..3).map(|a| (c[a] - centre[a]).powi(2)).sum::<f64>() <= radius * radius
                 })
                 .collect();
-            let new = f.refine(&marked).unwrap();
+            assert!(!marked.is_empty());
+            let new = f.refine_times(&marked, *times, &mut ()).unwrap();
             assert!(new.iter().all(|&e| f.is_leaf(e)));
             assert!(marked.iter().all(|&e| !f.is_leaf(e)), "a marked leaf was not bisected");
         }
@@ -208,7 +213,7 @@ proptest! {
     fn random_refine_coarsen_sequences(
         steps in proptest::collection::vec((0usize..16, 0usize..6), 0..7),
         use_torus in proptest::bool::weighted(0.25),
-        ops in proptest::collection::vec(op_strategy(), 1..9),
+        ops in proptest::collection::vec(op_strategy(), 1..14),
     ) {
         let cubes = if use_torus { torus() } else { grow_polycube(&steps) };
         let pc = match Polycube::new(&cubes) {
@@ -270,13 +275,12 @@ fn determinism_across_thread_counts() {
             let pc = Polycube::new(&torus()).unwrap();
             let mut f = pc.forest();
             let ops = [
-                Op::Refine { centre: [0.3, 0.2, 0.5], radius: 0.5 },
-                Op::Refine { centre: [0.3, 0.2, 0.5], radius: 0.3 },
-                Op::Refine { centre: [0.3, 0.2, 0.5], radius: 0.3 },
-                Op::Refine { centre: [2.0, 2.0, 1.0], radius: 0.4 },
+                Op::Refine { pick: 3, radius: 0.5, times: 2 },
+                Op::Refine { pick: 100, radius: 0.3, times: 3 },
+                Op::Refine { pick: 1000, radius: 0.2, times: 3 },
                 Op::Coarsen { offset: 1, stride: 2, levels: 2 },
-                Op::Refine { centre: [0.1, 1.5, 0.0], radius: 0.3 },
-                Op::Refine { centre: [0.1, 1.5, 0.0], radius: 0.2 },
+                Op::Refine { pick: 17, radius: 0.3, times: 1 },
+                Op::Refine { pick: 5000, radius: 0.2, times: 2 },
                 Op::Coarsen { offset: 0, stride: 3, levels: 1 },
             ];
             for _ in 0..3 {
