@@ -32,13 +32,15 @@ fn uniform(min_leaves: usize) {
     let n = f.n_leaves();
     println!("uniform: {} leaves, {} nodes, {} element slots, level {}", n, f.n_nodes(), f.n_element_slots(), f.level(f.leaves()[0]));
     println!("uniform: refine time {seconds:.3} s; forest heap {:.1} bytes/leaf", f.memory_bytes() as f64 / n as f64);
+    // Peak of refinement (forest + the marks and results of the calls), before any extraction.
+    let refine_peak = peak_rss_bytes() as f64 / n as f64;
     let t = Instant::now();
     let m = f.leaf_mesh();
-    println!("uniform: leaf-mesh extraction {:.3} s ({} tets)", t.elapsed().as_secs_f64(), m.tets.len());
+    println!("uniform: leaf-mesh extraction {:.3} s ({} tets); peak RSS with the extracted mesh {:.1} bytes/leaf",
+        t.elapsed().as_secs_f64(), m.tets.len(), peak_rss_bytes() as f64 / n as f64);
     drop(m);
     println!("uniform_tets_per_s={:.0}", (n - start_leaves) as f64 / seconds);
-    // Peak before the extraction's copies is what the forest needs; report the overall peak.
-    println!("bytes_per_leaf={:.1}", peak_rss_bytes() as f64 / n as f64);
+    println!("bytes_per_leaf={refine_peak:.1}");
 }
 
 /// Whether the tetrahedron's bounding box meets the sphere surface.
@@ -79,19 +81,12 @@ fn local(min_leaves: usize) {
     println!("local: forest heap {:.1} bytes/leaf, peak RSS {:.1} bytes/leaf", f.memory_bytes() as f64 / n as f64, peak_rss_bytes() as f64 / n as f64);
     println!("local_tets_per_s={:.0}", (n - start_leaves) as f64 / seconds);
 
-    let mut seconds = 0.0;
-    let mut calls = 0;
-    loop {
-        let leaves = f.leaves();
-        let t = Instant::now();
-        let rep = f.coarsen(&leaves, 3).unwrap();
-        seconds += t.elapsed().as_secs_f64();
-        calls += 1;
-        if rep.removed_leaves == 0 {
-            break;
-        }
-    }
-    println!("local: coarsened back to {} leaves in {calls} calls, {seconds:.3} s", f.n_leaves());
+    // Everything may coarsen, as far as it goes: one call.
+    let leaves = f.leaves();
+    let t = Instant::now();
+    f.coarsen(&leaves, 255).unwrap();
+    let seconds = t.elapsed().as_secs_f64();
+    println!("local: coarsened back to {} leaves in one call, {seconds:.3} s", f.n_leaves());
     println!("coarsen_tets_per_s={:.0}", (n - f.n_leaves()) as f64 / seconds);
 }
 

@@ -515,3 +515,21 @@ fn refining_a_non_leaf_is_a_typed_error() {
     let leaf = f.leaves()[0];
     assert_eq!(f.ancestors(leaf).last().copied(), Some(f.macro_of(leaf)));
 }
+
+#[test]
+fn coarsening_everything_returns_to_the_macro_mesh() {
+    let pc = Polycube::new(&torus()).unwrap();
+    let mut f = pc.forest();
+    let macro_mesh = f.leaf_mesh();
+    for k in 0..6 {
+        let leaves = f.leaves();
+        let picked: Vec<u32> = leaves.iter().copied().skip(k).step_by(7).collect();
+        f.refine_times(&picked, 2, &mut ()).unwrap();
+    }
+    assert!(f.n_leaves() > 1000);
+    let all = f.leaves();
+    let r = f.coarsen(&all, 255).unwrap();
+    assert_eq!(r.removed_leaves, all.len() - 48);
+    assert_eq!(f.leaf_mesh(), macro_mesh);
+    assert_eq!(f.n_element_slots(), 48);
+}

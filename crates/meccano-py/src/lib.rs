@@ -4,6 +4,7 @@
 
 use pyo3::prelude::*;
 
+mod bisection;
 mod convert;
 mod quality;
 
@@ -13,5 +14,6 @@ pyo3::create_exception!(_core, MeccanoError, pyo3::exceptions::PyValueError, "In
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
     quality::register(m)?;
+    bisection::register(m)?;
     Ok(())
 }

@@ -21,28 +21,16 @@ pub struct CoarsenReport {
     pub removed_nodes: usize,
 }
 
-/// A growable bit set over element ids.
-struct Marks(Vec<u64>);
+/// Remaining coarsening budget per element slot (0 = not marked).
+struct Marks(Vec<u8>);
 impl Marks {
-    fn new(n: usize) -> Marks {
-        Marks(vec![0; n.div_ceil(64)])
+    #[inline]
+    fn get(&self, e: u32) -> u8 {
+        self.0.get(e as usize).copied().unwrap_or(0)
     }
     #[inline]
-    fn get(&self, e: u32) -> bool {
-        let w = (e >> 6) as usize;
-        w < self.0.len() && self.0[w] >> (e & 63) & 1 == 1
-    }
-    #[inline]
-    fn set(&mut self, e: u32, on: bool) {
-        let w = (e >> 6) as usize;
-        if w >= self.0.len() {
-            self.0.resize(w + 1, 0);
-        }
-        if on {
-            self.0[w] |= 1 << (e & 63);
-        } else {
-            self.0[w] &= !(1 << (e & 63));
-        }
+    fn set(&mut self, e: u32, budget: u8) {
+        self.0[e as usize] = budget;
     }
 }
 
@@ -52,6 +40,10 @@ impl Forest {
     /// midpoint.
     fn coarsening_patch(&self, p: u32, marks: &Marks, leaves_around: &mut Vec<u32>, out: &mut Vec<u32>) -> bool {
         let c0 = self.child[p as usize];
+        // Neighbour lists are exact for leaves only: check p's own children before walking.
+        if !(self.is_leaf(c0) && self.is_leaf(c0 + 1) && marks.get(c0) > 0 && marks.get(c0 + 1) > 0) {
+            return false;
+        }
         let m = self.verts[c0 as usize][3];
         let a = self.verts[p as usize][0];
         self.edge_patch(c0, a, m, leaves_around);
@@ -63,7 +55,7 @@ impl Forest {
             }
             let q = self.parent[l as usize];
             let qc = self.child[q as usize];
-            if !(self.is_leaf(qc) && self.is_leaf(qc + 1) && marks.get(qc) && marks.get(qc + 1)) {
+            if !(self.is_leaf(qc) && self.is_leaf(qc + 1) && marks.get(qc) > 0 && marks.get(qc + 1) > 0) {
                 return false;
             }
             out.push(q);
@@ -114,10 +106,13 @@ impl Forest {
     /// Coarsens marked leaves by up to `levels` generations.
     ///
     /// Inputs: `marked` #M leaf ids allowed to disappear (any order, repeats allowed);
-    /// `levels` how many sweeps: after a sweep, merged parents count as marked for the next.
+    /// `levels` (1..=255) how far: a marked leaf may vanish into an ancestor at most `levels`
+    /// generations up (a merged parent keeps the smaller budget of its children, minus one).
     /// Output: what was merged. Errors: a mark that is not a current leaf (nothing changes).
-    /// Refining leaves and then coarsening exactly the leaves created, one level per call
-    /// until nothing merges, gives back the original forest and leaf mesh.
+    /// Work is linear in the marks and merges: a rejected patch is retried only when one of its
+    /// children becomes a leaf again. Refining leaves and then coarsening exactly the leaves
+    /// created, one level per call until nothing merges, gives back the original forest and
+    /// leaf mesh.
     pub fn coarsen(&mut self, marked: &[u32], levels: u32) -> Result<CoarsenReport> {
         self.coarsen_with(marked, levels, &mut ())
     }
@@ -127,48 +122,52 @@ impl Forest {
         for &e in marked {
             self.check_leaf(e as u64)?;
         }
-        let mut marks = Marks::new(self.n_element_slots());
-        let mut current: Vec<u32> = marked.to_vec();
-        current.sort_unstable();
-        current.dedup();
-        for &e in &current {
-            marks.set(e, true);
-        }
+        let budget = levels.min(u8::MAX as u32) as u8;
         let mut report = CoarsenReport::default();
-        let (mut around, mut patch, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
-        for _ in 0..levels {
-            let mut merged = Vec::new();
-            for &l in &current {
-                let p = self.parent[l as usize];
-                // Each pair is tried from its first child only.
-                if p == NONE || !self.is_leaf(l) || self.child[p as usize] != l {
-                    continue;
-                }
-                if !self.coarsening_patch(p, &marks, &mut around, &mut patch) {
-                    continue;
-                }
-                for &q in &patch {
-                    let c = self.child[q as usize];
-                    marks.set(c, false);
-                    marks.set(c + 1, false);
-                }
-                self.merge_patch(&patch, hook, &mut scratch);
-                report.removed_nodes += 1;
-                merged.extend_from_slice(&patch);
-            }
-            if merged.is_empty() {
-                break;
-            }
-            for &q in &merged {
-                marks.set(q, true);
-            }
-            report.removed_leaves += merged.len();
-            report.merged_parents.extend_from_slice(&merged);
-            current.retain(|&e| marks.get(e) && self.is_leaf(e));
-            current.extend_from_slice(&merged);
-            current.sort_unstable();
+        if budget == 0 || marked.is_empty() {
+            return Ok(report);
         }
-        // A parent merged in one sweep and merged away in a later one is no leaf any more.
+        let mut marks = Marks(vec![0; self.n_element_slots()]);
+        for &e in marked {
+            marks.set(e, budget);
+        }
+        // Candidate parents, tried in a deterministic order: first those of the marks (by id),
+        // then those of merged parents as they appear.
+        let mut candidates: Vec<u32> = marked
+            .iter()
+            .filter_map(|&l| {
+                let p = self.parent[l as usize];
+                (p != NONE && self.child[p as usize] == l).then_some(p)
+            })
+            .collect();
+        candidates.sort_unstable();
+        candidates.dedup();
+        candidates.reverse(); // used as a stack: smallest id first
+        let (mut around, mut patch, mut scratch, mut inherited) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        while let Some(p) = candidates.pop() {
+            let c = self.child[p as usize];
+            if c == NONE || !self.exists(p) || !self.coarsening_patch(p, &marks, &mut around, &mut patch) {
+                continue;
+            }
+            inherited.clear();
+            for &q in &patch {
+                let c = self.child[q as usize];
+                inherited.push(marks.get(c).min(marks.get(c + 1)) - 1);
+                marks.set(c, 0);
+                marks.set(c + 1, 0);
+            }
+            self.merge_patch(&patch, hook, &mut scratch);
+            report.removed_nodes += 1;
+            report.removed_leaves += patch.len();
+            for (&q, &b) in patch.iter().zip(&inherited) {
+                marks.set(q, b);
+                report.merged_parents.push(q);
+                let g = self.parent[q as usize];
+                if b > 0 && g != NONE {
+                    candidates.push(g);
+                }
+            }
+        }
         report.merged_parents.retain(|&e| self.is_leaf(e));
         report.merged_parents.sort_unstable();
         self.trim();
