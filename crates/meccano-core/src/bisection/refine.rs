@@ -37,8 +37,17 @@ impl Forest {
         out.clear();
         out.push(t);
         let [f0, f1] = faces_containing(&self.verts[t as usize], a, b);
+        if self.walk_around_edge(t, self.neigh[t as usize][f0], a, b, out) == t {
+            return; // closed ring around an inner edge
+        }
+        // Open fan around a boundary edge: walk the other way too.
+        self.walk_around_edge(t, self.neigh[t as usize][f1], a, b, out);
+    }
+
+    /// Walks from `t` into `cur` and on through faces containing `(a, b)`, pushing every
+    /// element met, until the boundary (returns `NONE`) or back at `t` (returns `t`).
+    fn walk_around_edge(&self, t: u32, mut cur: u32, a: u32, b: u32, out: &mut Vec<u32>) -> u32 {
         let mut prev = t;
-        let mut cur = self.neigh[t as usize][f0];
         while cur != NONE && cur != t {
             out.push(cur);
             let nb = &self.neigh[cur as usize];
@@ -47,20 +56,7 @@ impl Forest {
             prev = cur;
             cur = next;
         }
-        if cur == t {
-            return; // closed ring around an inner edge
-        }
-        // Open fan around a boundary edge: walk the other way too.
-        prev = t;
-        cur = self.neigh[t as usize][f1];
-        while cur != NONE {
-            out.push(cur);
-            let nb = &self.neigh[cur as usize];
-            let [g0, g1] = faces_containing(&self.verts[cur as usize], a, b);
-            let next = if nb[g0] == prev { nb[g1] } else { nb[g0] };
-            prev = cur;
-            cur = next;
-        }
+        cur
     }
 
     /// Bisects every element of a compatible patch around `(a, b)` (all leaves whose refinement
