@@ -34,6 +34,9 @@ def test_one_cube_is_six_kuhn_tetrahedra():
     assert len(mesh.tets) == 6 and len(mesh.points) == 8
     assert (mesh.parent == -1).all() and (mesh.level == 0).all()
     assert len(f.leaves_with_all_vertices_on_boundary()) == 6
+    new = f.refine(f.leaves_with_all_vertices_on_boundary())
+    assert len(new) == 12 and len(f.leaves_with_all_vertices_on_boundary()) == 0
+    f.coarsen(new)
     f.refine(times=3)
     mesh = assert_conforming(f, 1)
     assert len(mesh.tets) == 48 and (mesh.level == 3).all()
@@ -94,6 +97,10 @@ def test_macro_mesh_round_trip_and_errors():
         Polycube([[0, 0, 0], [0, 0, 0]])
     with pytest.raises(MeccanoError, match="not face-connected"):
         Polycube([[0, 0, 0], [3, 0, 0]])
+    with pytest.raises(MeccanoError, match="has type -1"):
+        RefinementForest.from_macro(m.points, tets, -np.ones(48, dtype=int))
+    with pytest.raises(MeccanoError, match="outside"):
+        Polycube([[0, 0, 0], [2**40, 0, 0]])
     with pytest.raises(MeccanoError, match="not a leaf"):
         pc.refine([10**6])
     with pytest.raises(MeccanoError, match="mask"):

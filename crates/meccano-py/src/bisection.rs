@@ -52,13 +52,9 @@ impl PyForest {
             return Err(PyMeccanoError::new_err(format!("cubes must be an N by 3 integer array, got shape {:?}", v.shape())));
         }
         let mut c = Vec::with_capacity(v.nrows());
-        for (i, r) in v.rows().into_iter().enumerate() {
-            let mut x = [0i32; 3];
-            for k in 0..3 {
-                x[k] = i32::try_from(r[k])
-                    .map_err(|_| err(BisectionError::CubeOutOfRange { index: i, cube: [i32::MAX; 3] }))?;
-            }
-            c.push(x);
+        for r in v.rows() {
+            // Saturate: Polycube::new rejects anything beyond 2^20 with the cube's index.
+            c.push([0, 1, 2].map(|k| r[k].clamp(i32::MIN as i64, i32::MAX as i64) as i32));
         }
         let pc = Polycube::new(&c).map_err(err)?;
         Ok(PyForest { forest: pc.forest(), polycube: Some(pc) })
@@ -82,7 +78,9 @@ impl PyForest {
             .iter()
             .enumerate()
             .map(|(e, &x)| {
-                u8::try_from(x).map_err(|_| err(BisectionError::BadElementType { element: e, ty: u8::MAX }))
+                u8::try_from(x).map_err(|_| {
+                    PyMeccanoError::new_err(format!("macro element {e} has type {x}, but types must be 0, 1 or 2"))
+                })
             })
             .collect::<PyResult<_>>()?;
         let m = py.detach(|| check_macro(&p, &t, &ty, check_generations)).map_err(err)?;

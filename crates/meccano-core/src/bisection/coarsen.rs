@@ -86,8 +86,7 @@ impl Forest {
         for (i, &q) in patch.iter().enumerate() {
             let nb = new_neigh[i];
             let c = self.child[q as usize];
-            for f in 0..2 {
-                let n = nb[f];
+            for &n in &nb[..2] {
                 if n != NONE {
                     let nn = &mut self.neigh[n as usize];
                     for x in nn.iter_mut() {

@@ -20,8 +20,8 @@ const MAX_RECURSION: usize = 4 * MAX_LEVEL as usize + 64;
 fn faces_containing(v: &[u32; 4], a: u32, b: u32) -> [usize; 2] {
     let mut f = [0usize; 2];
     let mut k = 0;
-    for i in 0..4 {
-        if v[i] != a && v[i] != b {
+    for (i, &x) in v.iter().enumerate() {
+        if x != a && x != b {
             f[k & 1] = i;
             k += 1;
         }
