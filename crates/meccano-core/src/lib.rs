@@ -15,3 +15,4 @@ pub mod geometry;
 pub mod mesher;
 
 pub use error::{MeccanoError, Result};
+pub mod bisection;
