@@ -1,0 +1,448 @@
+//! The SUS driver: Gauss-Seidel sweeps over the moving nodes, delta updated between sweeps,
+//! with stopping rules and a cap.
+//!
+//! delta rule (Escobar et al. 2003, normalised as in `notes/untangling-experiments.md`): before
+//! every sweep, over the tetrahedra that contain a moving node,
+//!   - if none is inverted (exact predicate), delta = 0: plain barrier smoothing, and every move
+//!     is checked to keep its tetrahedra exactly positive and their quality above the mesh's
+//!     minimum at the start of the sweep, so a valid mesh stays valid and its minimum quality
+//!     never drops;
+//!   - otherwise delta^2 = eps (eps - sigma_min), with sigma measured in units of the mean
+//!     sigma (total signed volume / #T), so eps means the same at every scale.
+//! Taking delta = 0 as soon as the mesh is valid (rather than only once sigma_min >= eps) keeps
+//! the barrier on valid graded meshes, whose smallest elements are far below eps * mean sigma.
+//!
+//! Boundary nodes are fixed, or slide on the surface through a [`BoundaryChart`]; they slide only
+//! in sweeps with delta = 0 (moving them while the mesh is tangled made things worse in the
+//! measured prototype).
+
+use super::chart::BoundaryChart;
+use super::colouring::independent_sets;
+use super::local::{minimise, LocalProblem, NewtonOptions};
+use super::objective::{node_objective, node_objective_value, Metric};
+use super::submesh::Submeshes;
+use crate::error::{MeccanoError, Result};
+use crate::geometry::predicates::orient3d;
+use crate::geometry::quality::{mesh_quality, sigma, tet_quality};
+use crate::geometry::tet_mesh::boundary_faces;
+use crate::geometry::{cross, dot, norm, sub, Point3};
+use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::time::Instant;
+
+/// What happens to the nodes on the mesh boundary.
+#[derive(Clone, Copy)]
+pub enum BoundaryMode<'a> {
+    /// They stay where they are (the default for a foreign mesh).
+    Fixed,
+    /// The nodes the chart gives a parameter slide on the surface; the others stay fixed.
+    Sliding(&'a dyn BoundaryChart),
+}
+
+/// Settings of a SUS run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SusOptions {
+    pub metric: Metric,
+    /// Hard cap on the number of sweeps.
+    pub max_sweeps: usize,
+    /// eps of the delta rule, in units of the mean sigma (1e-4 .. 1e-2 worked in the notes).
+    pub epsilon: f64,
+    /// Once no element is inverted, stop when the mean quality changed by less than this
+    /// fraction in a sweep. 0 runs every sweep up to the cap.
+    pub tolerance: f64,
+    /// While elements are inverted, stop after this many sweeps without a new lowest inverted
+    /// count (the count may rise for a few sweeps before it falls).
+    pub stall_sweeps: usize,
+    pub newton: NewtonOptions,
+}
+
+impl Default for SusOptions {
+    fn default() -> Self {
+        SusOptions { metric: Metric::MeanRatio, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, newton: NewtonOptions::default() }
+    }
+}
+
+/// The state of the mesh after one sweep (sweep 0 is the input).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepRecord {
+    pub sweep: usize,
+    /// delta used in this sweep, in units of the mean sigma (0 for sweep 0 and valid sweeps).
+    pub delta: f64,
+    /// Inverted elements after the sweep (exact predicate, whole mesh).
+    pub inverted: usize,
+    pub min_q1: f64,
+    pub mean_q1: f64,
+    pub min_q2: f64,
+    pub mean_q2: f64,
+    /// Nodes that moved in this sweep, and the largest move relative to the node's mean edge.
+    pub moved_nodes: usize,
+    pub max_relative_move: f64,
+    pub seconds: f64,
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// No element inverted and the mean quality settled (`tolerance`).
+    Converged,
+    /// `max_sweeps` reached.
+    SweepCap,
+    /// Elements still inverted and no progress for `stall_sweeps` sweeps.
+    Stalled,
+    /// No node is free to move.
+    NothingToMove,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SusOutcome {
+    /// New positions (#P by 3); fixed nodes keep their input coordinates bit for bit.
+    pub points: Vec<Point3>,
+    /// Final parameter of each sliding node (empty with a fixed boundary).
+    pub parameters: Vec<(u32, [f64; 2])>,
+    pub log: Vec<SweepRecord>,
+    pub stop: StopReason,
+}
+
+impl SusOutcome {
+    /// No element inverted at the end.
+    pub fn valid(&self) -> bool {
+        self.log.last().is_some_and(|r| r.inverted == 0)
+    }
+}
+
+/// Untangle and smooth a tetrahedral mesh by moving its free nodes.
+///
+/// Inputs:
+///   points    #P by 3 node positions
+///   tets      #T by 4 tetrahedra (positively oriented when valid)
+///   fixed     #P flags of nodes that must not move (may be empty); boundary nodes are fixed
+///             anyway unless they slide through a chart
+///   boundary  fixed or sliding boundary
+///   opts      metric, cap, eps, stopping rules
+/// Output: the new positions, the sliding nodes' parameters, a per-sweep log and the stop reason.
+/// Errors: bad indices or coordinates, repeated vertices, a `fixed` of the wrong length, a mesh
+///   whose total signed volume is not positive, a chart that does not reproduce a node.
+pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool], boundary: BoundaryMode<'_>, opts: &SusOptions) -> Result<SusOutcome> {
+    let n = points.len();
+    if let Some((v, p)) = points.iter().enumerate().find(|(_, p)| !p.iter().all(|c| c.is_finite())) {
+        return Err(MeccanoError::NonFiniteCoordinate { vertex: v, x: p[0], y: p[1], z: p[2] });
+    }
+    if !fixed.is_empty() && fixed.len() != n {
+        return Err(MeccanoError::BadShape { what: "fixed", expected: format!("{n} flags (one per point) or none"), got: format!("{}", fixed.len()) });
+    }
+    if !(opts.epsilon > 0.0 && opts.epsilon.is_finite()) || !(opts.tolerance >= 0.0) {
+        return Err(MeccanoError::InvalidInput(format!("epsilon must be > 0 and tolerance >= 0, got {} and {}", opts.epsilon, opts.tolerance)));
+    }
+    let submesh = Submeshes::new(n, tets)?;
+    let sigmas: Vec<f64> = tets.par_iter().map(|t| sigma(&t.map(|i| points[i as usize]))).collect();
+    // Sequential sum: the same bits whatever the thread count.
+    let sigma_ref = sigmas.iter().sum::<f64>() / tets.len().max(1) as f64;
+    if tets.is_empty() || !(sigma_ref > 0.0) {
+        return Err(MeccanoError::InvalidInput(format!(
+            "the tetrahedra have total signed volume {:e} (not positive): the mesh is empty or mostly negatively oriented; reorder each element's vertices (e.g. swap the 2nd and 3rd)",
+            sigma_ref / std::f64::consts::SQRT_2 / 6.0 * tets.len() as f64
+        )));
+    }
+
+    let faces = boundary_faces(tets);
+    let mut on_boundary = vec![false; n];
+    faces.iter().flatten().for_each(|&v| on_boundary[v as usize] = true);
+    let user_fixed = |v: usize| !fixed.is_empty() && fixed[v];
+    let chart = match boundary {
+        BoundaryMode::Fixed => None,
+        BoundaryMode::Sliding(c) => Some(c),
+    };
+
+    // Sliding nodes: their parameters and the boundary faces around them.
+    let mut param: Vec<Option<[f64; 2]>> = vec![None; n];
+    let mut node_faces: Vec<Vec<[u32; 3]>> = vec![Vec::new(); n];
+    if let Some(chart) = chart {
+        let diag = bbox_diagonal(points);
+        for v in 0..n {
+            if !on_boundary[v] || user_fixed(v) || submesh.tets(v as u32).is_empty() {
+                continue;
+            }
+            if let Some(u) = chart.parameter(v as u32) {
+                let x = chart.point(v as u32, u).ok_or_else(|| MeccanoError::InvalidInput(format!("boundary chart: node {v} has parameter {u:?} outside its own domain")))?;
+                if norm(sub(x, points[v])) > 1e-9 * diag {
+                    return Err(MeccanoError::InvalidInput(format!(
+                        "boundary chart puts node {v} at {x:?} but the mesh has it at {:?}",
+                        points[v]
+                    )));
+                }
+                param[v] = Some(u);
+            }
+        }
+        for f in &faces {
+            for &v in f {
+                if param[v as usize].is_some() {
+                    node_faces[v as usize].push(*f);
+                }
+            }
+        }
+    }
+    let is_free = |v: usize| !on_boundary[v] && !user_fixed(v) && !submesh.tets(v as u32).is_empty();
+    let moving: Vec<u32> = (0..n).filter(|&v| is_free(v) || param[v].is_some()).map(|v| v as u32).collect();
+    let mut has_moving = vec![false; tets.len()];
+    for &v in &moving {
+        submesh.tets(v).iter().for_each(|&t| has_moving[t as usize] = true);
+    }
+    let classes = independent_sets(n, &moving, &submesh);
+
+    let mut pts = points.to_vec();
+    let mut log = vec![record(0, 0.0, &pts, tets, 0, 0.0, 0.0)];
+    if moving.is_empty() {
+        return Ok(SusOutcome { points: pts, parameters: Vec::new(), log, stop: StopReason::NothingToMove });
+    }
+    let mut best_inverted = log[0].inverted;
+    let mut since_best = 0;
+    let mut stop = StopReason::SweepCap;
+    for sweep in 1..=opts.max_sweeps {
+        let start = Instant::now();
+        let state = sweep_state(&pts, tets, &has_moving, sigma_ref, opts);
+        let mut moved_nodes = 0;
+        let mut max_rel: f64 = 0.0;
+        for class in &classes {
+            let updates: Vec<(u32, Point3, Option<[f64; 2]>, f64)> = class
+                .par_iter()
+                .filter_map(|&v| {
+                    let sliding = param[v as usize].is_some();
+                    if sliding && state.delta > 0.0 {
+                        return None;
+                    }
+                    let h = submesh.mean_edge_length(v, &pts);
+                    if !(h > 0.0) {
+                        return None;
+                    }
+                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, delta: state.delta, floor: state.floor };
+                    if let (Some(u), Some(chart)) = (param[v as usize], chart) {
+                        let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
+                        let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
+                        let r = minimise(&p, u, h, &opts.newton);
+                        let x = chart.point(v, r.y)?;
+                        (r.y != u).then_some((v, x, Some(r.y), r.moved / h))
+                    } else {
+                        let x0 = pts[v as usize];
+                        let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
+                        (r.y != x0).then_some((v, r.y, None, r.moved / h))
+                    }
+                })
+                .collect();
+            for (v, x, u, rel) in updates {
+                pts[v as usize] = x;
+                if u.is_some() {
+                    param[v as usize] = u;
+                }
+                moved_nodes += 1;
+                max_rel = max_rel.max(rel);
+            }
+        }
+        let rec = record(sweep, state.delta / sigma_ref, &pts, tets, moved_nodes, max_rel, start.elapsed().as_secs_f64());
+        let prev_mean = log.last().map_or(0.0, |r| r.mean_q1_or_q2(opts.metric));
+        log.push(rec);
+        if rec.inverted < best_inverted {
+            best_inverted = rec.inverted;
+            since_best = 0;
+        } else {
+            since_best += 1;
+        }
+        if rec.inverted == 0 {
+            let mean = rec.mean_q1_or_q2(opts.metric);
+            if (mean - prev_mean).abs() < opts.tolerance * prev_mean.abs() || moved_nodes == 0 {
+                stop = StopReason::Converged;
+                break;
+            }
+        } else if since_best >= opts.stall_sweeps {
+            stop = StopReason::Stalled;
+            break;
+        }
+    }
+    let parameters = (0..n).filter_map(|v| param[v].map(|u| (v as u32, u))).collect();
+    Ok(SusOutcome { points: pts, parameters, log, stop })
+}
+
+impl SweepRecord {
+    fn mean_q1_or_q2(&self, metric: Metric) -> f64 {
+        match metric {
+            Metric::MeanRatio => self.mean_q1,
+            Metric::ConditionNumber => self.mean_q2,
+        }
+    }
+}
+
+fn bbox_diagonal(points: &[Point3]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    norm(sub(hi, lo)).max(f64::MIN_POSITIVE)
+}
+
+fn record(sweep: usize, delta: f64, pts: &[Point3], tets: &[[u32; 4]], moved_nodes: usize, max_relative_move: f64, seconds: f64) -> SweepRecord {
+    let (q, inv) = mesh_quality(pts, tets);
+    let m = q.len().max(1) as f64;
+    SweepRecord {
+        sweep,
+        delta,
+        inverted: inv.iter().filter(|&&b| b).count(),
+        min_q1: q.iter().map(|q| q.q1).fold(f64::INFINITY, f64::min),
+        mean_q1: q.iter().map(|q| q.q1).sum::<f64>() / m,
+        min_q2: q.iter().map(|q| q.q2).fold(f64::INFINITY, f64::min),
+        mean_q2: q.iter().map(|q| q.q2).sum::<f64>() / m,
+        moved_nodes,
+        max_relative_move,
+        seconds,
+    }
+}
+
+/// delta for the coming sweep and, when it is 0, the quality floor every move must respect.
+struct SweepState {
+    delta: f64,
+    floor: Option<f64>,
+}
+
+fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], has_moving: &[bool], sigma_ref: f64, opts: &SusOptions) -> SweepState {
+    // (inverted?, sigma, quality) of each tetrahedron that contains a moving node.
+    let stats: Vec<(bool, f64, f64)> = tets
+        .par_iter()
+        .zip(has_moving.par_iter())
+        .filter(|(_, &m)| m)
+        .map(|(t, _)| {
+            let p = t.map(|i| pts[i as usize]);
+            let (q, inv) = tet_quality(&p);
+            (inv, sigma(&p), metric_quality(opts.metric, &q))
+        })
+        .collect();
+    if stats.iter().any(|s| s.0) {
+        let sigma_min = stats.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
+        let eps = opts.epsilon * sigma_ref;
+        let delta = if sigma_min < eps { (eps * (eps - sigma_min)).sqrt() } else { 0.0 };
+        // sigma_min >= eps with an exactly inverted element cannot happen (sigma has relative
+        // error far below eps), but keep the barrier's safeguards if it ever does.
+        SweepState { delta, floor: (delta == 0.0).then(|| stats.iter().map(|s| s.2).fold(f64::INFINITY, f64::min)) }
+    } else {
+        SweepState { delta: 0.0, floor: Some(stats.iter().map(|s| s.2).fold(f64::INFINITY, f64::min)) }
+    }
+}
+
+fn metric_quality(metric: Metric, q: &crate::geometry::quality::TetQuality) -> f64 {
+    match metric {
+        Metric::MeanRatio => q.q1,
+        Metric::ConditionNumber => q.q2,
+    }
+}
+
+fn face_normal(pts: &[Point3], f: &[u32; 3]) -> Point3 {
+    let [a, b, c] = f.map(|i| pts[i as usize]);
+    cross(sub(b, a), sub(c, a))
+}
+
+/// What both kinds of node share: the local submesh and the rules of the sweep.
+struct NodeContext<'a> {
+    node: u32,
+    opposite: &'a [[u32; 3]],
+    points: &'a [Point3],
+    metric: Metric,
+    delta: f64,
+    /// With delta = 0: every tetrahedron around the node must stay exactly positive and keep
+    /// quality >= floor.
+    floor: Option<f64>,
+}
+
+impl NodeContext<'_> {
+    fn admissible_at(&self, x: Point3) -> bool {
+        let Some(floor) = self.floor else { return true };
+        self.opposite.iter().all(|o| {
+            let p = [x, self.points[o[0] as usize], self.points[o[1] as usize], self.points[o[2] as usize]];
+            if orient3d(p[0], p[1], p[2], p[3]) != Ordering::Greater {
+                return false;
+            }
+            let (q, inv) = tet_quality(&p);
+            !inv && metric_quality(self.metric, &q) >= floor
+        })
+    }
+}
+
+/// An inner node: 3 unknowns, its position.
+struct FreeNode<'a> {
+    ctx: NodeContext<'a>,
+}
+
+impl LocalProblem<3> for FreeNode<'_> {
+    fn eval(&self, y: &[f64; 3]) -> Option<(f64, [f64; 3], [[f64; 3]; 3])> {
+        let c = &self.ctx;
+        let k = node_objective(c.metric, *y, c.opposite, c.points, c.delta)?;
+        Some((k.value, k.grad, k.hess))
+    }
+    fn value(&self, y: &[f64; 3]) -> Option<f64> {
+        let c = &self.ctx;
+        node_objective_value(c.metric, *y, c.opposite, c.points, c.delta).map(|v| v.0)
+    }
+    fn admissible(&self, y: &[f64; 3]) -> bool {
+        self.ctx.admissible_at(*y)
+    }
+    fn step_length(&self, _y: &[f64; 3], d: &[f64; 3]) -> f64 {
+        norm(*d)
+    }
+}
+
+/// A boundary node sliding on the surface: 2 unknowns, its chart parameter. The Hessian is the
+/// Gauss-Newton one, J^T H J (the chart's second derivative is left out: for the piecewise-
+/// linear Pi of a surface triangulation it is zero inside every triangle).
+struct SlidingNode<'a> {
+    ctx: NodeContext<'a>,
+    chart: &'a dyn BoundaryChart,
+    faces: &'a [[u32; 3]],
+    /// Normals of `faces` at the start of the visit: no boundary face may flip over.
+    normals: Vec<Point3>,
+}
+
+impl SlidingNode<'_> {
+    fn faces_keep_side(&self, x: Point3) -> bool {
+        let v = self.ctx.node;
+        self.faces.iter().zip(&self.normals).all(|(f, n0)| {
+            let p = f.map(|i| if i == v { x } else { self.ctx.points[i as usize] });
+            dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), *n0) > 0.0
+        })
+    }
+}
+
+impl LocalProblem<2> for SlidingNode<'_> {
+    fn eval(&self, y: &[f64; 2]) -> Option<(f64, [f64; 2], [[f64; 2]; 2])> {
+        let c = &self.ctx;
+        let x = self.chart.point(c.node, *y)?;
+        let j = self.chart.jacobian(c.node, *y)?;
+        let k = node_objective(c.metric, x, c.opposite, c.points, c.delta)?;
+        let mut g = [0.0; 2];
+        let mut h = [[0.0; 2]; 2];
+        for a in 0..2 {
+            g[a] = dot(j[a], k.grad);
+            for b in 0..2 {
+                let hj: Point3 = std::array::from_fn(|r| dot(k.hess[r], j[b]));
+                h[a][b] = dot(j[a], hj);
+            }
+        }
+        Some((k.value, g, h))
+    }
+    fn value(&self, y: &[f64; 2]) -> Option<f64> {
+        let c = &self.ctx;
+        let x = self.chart.point(c.node, *y)?;
+        node_objective_value(c.metric, x, c.opposite, c.points, c.delta).map(|v| v.0)
+    }
+    fn admissible(&self, y: &[f64; 2]) -> bool {
+        match self.chart.point(self.ctx.node, *y) {
+            Some(x) => self.ctx.admissible_at(x) && self.faces_keep_side(x),
+            None => false,
+        }
+    }
+    fn step_length(&self, y: &[f64; 2], d: &[f64; 2]) -> f64 {
+        match self.chart.jacobian(self.ctx.node, *y) {
+            Some(j) => norm(std::array::from_fn(|i| j[0][i] * d[0] + j[1][i] * d[1])),
+            None => f64::INFINITY,
+        }
+    }
+}
