@@ -21,11 +21,13 @@ pub struct NewtonOptions {
     pub max_halvings: usize,
     /// Stop iterating once a step is shorter than this fraction of the mean edge length.
     pub step_tolerance: f64,
+    /// ... or once a step lowers the objective by less than this fraction of its value.
+    pub decrease_tolerance: f64,
 }
 
 impl Default for NewtonOptions {
     fn default() -> Self {
-        NewtonOptions { max_iterations: 4, max_step_fraction: 0.5, armijo: 1e-4, max_halvings: 30, step_tolerance: 1e-9 }
+        NewtonOptions { max_iterations: 4, max_step_fraction: 0.5, armijo: 1e-4, max_halvings: 30, step_tolerance: 1e-9, decrease_tolerance: 1e-9 }
     }
 }
 
@@ -153,16 +155,13 @@ pub fn minimise<const N: usize, P: LocalProblem<N>>(problem: &P, y0: [f64; N], e
             a[i] = next[i] - y[i];
             a
         }));
-        match problem.eval(&next) {
-            Some((fn_, gn, hn)) => {
-                y = next;
-                f = fn_;
-                g = gn;
-                h = hn;
-            }
-            None => break,
-        }
-        if moved < opts.step_tolerance * edge_length {
+        let Some((fn_, gn, hn)) = problem.eval(&next) else { break };
+        let gain = f - fn_;
+        y = next;
+        f = fn_;
+        g = gn;
+        h = hn;
+        if moved < opts.step_tolerance * edge_length || gain <= opts.decrease_tolerance * f.abs() {
             break;
         }
     }

@@ -23,7 +23,7 @@ use super::objective::{node_objective, node_objective_value, Metric};
 use super::submesh::Submeshes;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::predicates::orient3d;
-use crate::geometry::quality::{mesh_quality, sigma, tet_quality};
+use crate::geometry::quality::{mesh_quality, sigma, TetQuality};
 use crate::geometry::tet_mesh::boundary_faces;
 use crate::geometry::{cross, dot, norm, sub, Point3};
 use rayon::prelude::*;
@@ -53,12 +53,15 @@ pub struct SusOptions {
     /// While elements are inverted, stop after this many sweeps without a new lowest inverted
     /// count (the count may rise for a few sweeps before it falls).
     pub stall_sweeps: usize,
+    /// Once the mesh is valid, a node is visited again only if it or a neighbour moved by more
+    /// than this fraction of its mean edge length in the previous sweep (0 visits every node).
+    pub wake_fraction: f64,
     pub newton: NewtonOptions,
 }
 
 impl Default for SusOptions {
     fn default() -> Self {
-        SusOptions { metric: Metric::MeanRatio, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, newton: NewtonOptions::default() }
+        SusOptions { metric: Metric::MeanRatio, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, wake_fraction: 1e-3, newton: NewtonOptions::default() }
     }
 }
 
@@ -74,6 +77,8 @@ pub struct SweepRecord {
     pub mean_q1: f64,
     pub min_q2: f64,
     pub mean_q2: f64,
+    /// Nodes optimised in this sweep (see `wake_fraction`).
+    pub visited_nodes: usize,
     /// Nodes that moved in this sweep, and the largest move relative to the node's mean edge.
     pub moved_nodes: usize,
     pub max_relative_move: f64,
@@ -190,26 +195,30 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     let classes = independent_sets(n, &moving, &submesh);
 
     let mut pts = points.to_vec();
-    let mut log = vec![record(0, 0.0, &pts, tets, 0, 0.0, 0.0)];
+    let (mut quality, mut inverted) = mesh_quality(&pts, tets);
+    let mut log = vec![record(0, 0.0, &quality, &inverted, 0, 0, 0.0, 0.0)];
     if moving.is_empty() {
         return Ok(SusOutcome { points: pts, parameters: Vec::new(), log, stop: StopReason::NothingToMove });
     }
     let mut best_inverted = log[0].inverted;
     let mut since_best = 0;
     let mut stop = StopReason::SweepCap;
+    // Nodes to visit in the coming sweep (all of them while the mesh is tangled).
+    let mut awake = vec![true; n];
     for sweep in 1..=opts.max_sweeps {
         let start = Instant::now();
-        let state = sweep_state(&pts, tets, &has_moving, sigma_ref, opts);
-        let mut moved_nodes = 0;
+        let state = sweep_state(&pts, tets, &has_moving, &quality, &inverted, sigma_ref, opts);
+        if state.delta > 0.0 || opts.wake_fraction <= 0.0 {
+            awake.iter_mut().for_each(|a| *a = true);
+        }
+        let mut next_awake = vec![false; n];
+        let (mut visited, mut moved_nodes) = (0, 0);
         let mut max_rel: f64 = 0.0;
         for class in &classes {
             let updates: Vec<(u32, Point3, Option<[f64; 2]>, f64)> = class
                 .par_iter()
+                .filter(|&&v| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0))
                 .filter_map(|&v| {
-                    let sliding = param[v as usize].is_some();
-                    if sliding && state.delta > 0.0 {
-                        return None;
-                    }
                     let h = submesh.mean_edge_length(v, &pts);
                     if !(h > 0.0) {
                         return None;
@@ -219,25 +228,34 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
                         let r = minimise(&p, u, h, &opts.newton);
-                        let x = chart.point(v, r.y)?;
-                        (r.y != u).then_some((v, x, Some(r.y), r.moved / h))
+                        Some((v, chart.point(v, r.y)?, Some(r.y), r.moved / h))
                     } else {
-                        let x0 = pts[v as usize];
-                        let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
-                        (r.y != x0).then_some((v, r.y, None, r.moved / h))
+                        let r = minimise(&FreeNode { ctx }, pts[v as usize], h, &opts.newton);
+                        Some((v, r.y, None, r.moved / h))
                     }
                 })
                 .collect();
+            visited += updates.len();
             for (v, x, u, rel) in updates {
+                if x == pts[v as usize] {
+                    continue;
+                }
                 pts[v as usize] = x;
                 if u.is_some() {
                     param[v as usize] = u;
                 }
                 moved_nodes += 1;
                 max_rel = max_rel.max(rel);
+                if rel > opts.wake_fraction {
+                    next_awake[v as usize] = true;
+                    submesh.opposite(v).iter().flatten().for_each(|&w| next_awake[w as usize] = true);
+                }
             }
         }
-        let rec = record(sweep, state.delta / sigma_ref, &pts, tets, moved_nodes, max_rel, start.elapsed().as_secs_f64());
+        awake = next_awake;
+        let seconds = start.elapsed().as_secs_f64();
+        (quality, inverted) = mesh_quality(&pts, tets);
+        let rec = record(sweep, state.delta / sigma_ref, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
         let prev_mean = log.last().map_or(0.0, |r| r.mean_q1_or_q2(opts.metric));
         log.push(rec);
         if rec.inverted < best_inverted {
@@ -282,8 +300,8 @@ fn bbox_diagonal(points: &[Point3]) -> f64 {
     norm(sub(hi, lo)).max(f64::MIN_POSITIVE)
 }
 
-fn record(sweep: usize, delta: f64, pts: &[Point3], tets: &[[u32; 4]], moved_nodes: usize, max_relative_move: f64, seconds: f64) -> SweepRecord {
-    let (q, inv) = mesh_quality(pts, tets);
+#[allow(clippy::too_many_arguments)]
+fn record(sweep: usize, delta: f64, q: &[TetQuality], inv: &[bool], visited_nodes: usize, moved_nodes: usize, max_relative_move: f64, seconds: f64) -> SweepRecord {
     let m = q.len().max(1) as f64;
     SweepRecord {
         sweep,
@@ -293,6 +311,7 @@ fn record(sweep: usize, delta: f64, pts: &[Point3], tets: &[[u32; 4]], moved_nod
         mean_q1: q.iter().map(|q| q.q1).sum::<f64>() / m,
         min_q2: q.iter().map(|q| q.q2).fold(f64::INFINITY, f64::min),
         mean_q2: q.iter().map(|q| q.q2).sum::<f64>() / m,
+        visited_nodes,
         moved_nodes,
         max_relative_move,
         seconds,
@@ -305,31 +324,27 @@ struct SweepState {
     floor: Option<f64>,
 }
 
-fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], has_moving: &[bool], sigma_ref: f64, opts: &SusOptions) -> SweepState {
-    // (inverted?, sigma, quality) of each tetrahedron that contains a moving node.
-    let stats: Vec<(bool, f64, f64)> = tets
+/// Inputs: the current points, and the quality and inverted flags of every tetrahedron.
+fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], has_moving: &[bool], q: &[TetQuality], inv: &[bool], sigma_ref: f64, opts: &SusOptions) -> SweepState {
+    let tangled = (0..tets.len()).any(|t| has_moving[t] && inv[t]);
+    let floor = || (0..tets.len()).filter(|&t| has_moving[t]).map(|t| metric_quality(opts.metric, &q[t])).fold(f64::INFINITY, f64::min);
+    if !tangled {
+        return SweepState { delta: 0.0, floor: Some(floor()) };
+    }
+    let sigma_min = tets
         .par_iter()
         .zip(has_moving.par_iter())
         .filter(|(_, &m)| m)
-        .map(|(t, _)| {
-            let p = t.map(|i| pts[i as usize]);
-            let (q, inv) = tet_quality(&p);
-            (inv, sigma(&p), metric_quality(opts.metric, &q))
-        })
-        .collect();
-    if stats.iter().any(|s| s.0) {
-        let sigma_min = stats.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
-        let eps = opts.epsilon * sigma_ref;
-        let delta = if sigma_min < eps { (eps * (eps - sigma_min)).sqrt() } else { 0.0 };
-        // sigma_min >= eps with an exactly inverted element cannot happen (sigma has relative
-        // error far below eps), but keep the barrier's safeguards if it ever does.
-        SweepState { delta, floor: (delta == 0.0).then(|| stats.iter().map(|s| s.2).fold(f64::INFINITY, f64::min)) }
-    } else {
-        SweepState { delta: 0.0, floor: Some(stats.iter().map(|s| s.2).fold(f64::INFINITY, f64::min)) }
-    }
+        .map(|(t, _)| sigma(&t.map(|i| pts[i as usize])))
+        .reduce(|| f64::INFINITY, f64::min);
+    let eps = opts.epsilon * sigma_ref;
+    let delta = if sigma_min < eps { (eps * (eps - sigma_min)).sqrt() } else { 0.0 };
+    // sigma_min >= eps with an exactly inverted element cannot happen (sigma's relative error is
+    // far below eps), but keep the barrier's safeguards if it ever does.
+    SweepState { delta, floor: (delta == 0.0).then(floor) }
 }
 
-fn metric_quality(metric: Metric, q: &crate::geometry::quality::TetQuality) -> f64 {
+fn metric_quality(metric: Metric, q: &TetQuality) -> f64 {
     match metric {
         Metric::MeanRatio => q.q1,
         Metric::ConditionNumber => q.q2,
@@ -349,21 +364,29 @@ struct NodeContext<'a> {
     metric: Metric,
     delta: f64,
     /// With delta = 0: every tetrahedron around the node must stay exactly positive and keep
-    /// quality >= floor.
+    /// its quality (q1 or q2, the optimised one) >= floor, the minimum at the sweep's start.
     floor: Option<f64>,
 }
 
 impl NodeContext<'_> {
+    /// K*(x), or None where it is infinite or (with a floor) some tetrahedron's quality, 1 / its
+    /// term, would fall below the floor. The margin covers the last-bit difference between
+    /// 1 / term and the quality as `tet_quality` computes it.
+    fn value_at(&self, x: Point3) -> Option<f64> {
+        let (sum, worst) = node_objective_value(self.metric, x, self.opposite, self.points, self.delta)?;
+        match self.floor {
+            Some(floor) if worst * floor > 1.0 - 1e-12 => None,
+            _ => Some(sum),
+        }
+    }
+
+    /// With a floor (delta = 0): every tetrahedron around the node exactly positive at x.
     fn admissible_at(&self, x: Point3) -> bool {
-        let Some(floor) = self.floor else { return true };
-        self.opposite.iter().all(|o| {
-            let p = [x, self.points[o[0] as usize], self.points[o[1] as usize], self.points[o[2] as usize]];
-            if orient3d(p[0], p[1], p[2], p[3]) != Ordering::Greater {
-                return false;
-            }
-            let (q, inv) = tet_quality(&p);
-            !inv && metric_quality(self.metric, &q) >= floor
-        })
+        self.floor.is_none()
+            || self.opposite.iter().all(|o| {
+                let [a, b, c] = o.map(|i| self.points[i as usize]);
+                orient3d(x, a, b, c) == Ordering::Greater
+            })
     }
 }
 
@@ -379,8 +402,7 @@ impl LocalProblem<3> for FreeNode<'_> {
         Some((k.value, k.grad, k.hess))
     }
     fn value(&self, y: &[f64; 3]) -> Option<f64> {
-        let c = &self.ctx;
-        node_objective_value(c.metric, *y, c.opposite, c.points, c.delta).map(|v| v.0)
+        self.ctx.value_at(*y)
     }
     fn admissible(&self, y: &[f64; 3]) -> bool {
         self.ctx.admissible_at(*y)
@@ -429,9 +451,7 @@ impl LocalProblem<2> for SlidingNode<'_> {
         Some((k.value, g, h))
     }
     fn value(&self, y: &[f64; 2]) -> Option<f64> {
-        let c = &self.ctx;
-        let x = self.chart.point(c.node, *y)?;
-        node_objective_value(c.metric, x, c.opposite, c.points, c.delta).map(|v| v.0)
+        self.ctx.value_at(self.chart.point(self.ctx.node, *y)?)
     }
     fn admissible(&self, y: &[f64; 2]) -> bool {
         match self.chart.point(self.ctx.node, *y) {
