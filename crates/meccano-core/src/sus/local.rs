@@ -11,7 +11,8 @@
 /// Settings of the per-node solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonOptions {
-    /// Newton iterations per node visit.
+    /// Newton iterations per node visit (one is cheapest overall: the sweeps are Gauss-Seidel
+    /// anyway, and on a 451k-element TetGen mesh 1 and 4 gave the same quality after 5 sweeps).
     pub max_iterations: usize,
     /// Largest step, as a fraction of the node's mean edge length.
     pub max_step_fraction: f64,
@@ -27,7 +28,7 @@ pub struct NewtonOptions {
 
 impl Default for NewtonOptions {
     fn default() -> Self {
-        NewtonOptions { max_iterations: 4, max_step_fraction: 0.5, armijo: 1e-4, max_halvings: 30, step_tolerance: 1e-9, decrease_tolerance: 1e-9 }
+        NewtonOptions { max_iterations: 1, max_step_fraction: 0.5, armijo: 1e-4, max_halvings: 30, step_tolerance: 1e-9, decrease_tolerance: 1e-9 }
     }
 }
 
@@ -124,7 +125,14 @@ pub fn minimise<const N: usize, P: LocalProblem<N>>(problem: &P, y0: [f64; N], e
     };
     let start_value = f;
     let cap = opts.max_step_fraction * edge_length;
-    for _ in 0..opts.max_iterations {
+    for it in 0..opts.max_iterations {
+        if it > 0 {
+            // The value at y is known from the line search; the derivatives are needed only
+            // when another iteration follows.
+            let Some((_, gn, hn)) = problem.eval(&y) else { break };
+            g = gn;
+            h = hn;
+        }
         let Some(mut d) = modified_newton_step(&g, &h) else { break };
         let len = problem.step_length(&y, &d);
         if !(len > 0.0) || !len.is_finite() {
@@ -144,31 +152,23 @@ pub fn minimise<const N: usize, P: LocalProblem<N>>(problem: &P, y0: [f64; N], e
             (0..N).for_each(|i| trial[i] += t * d[i]);
             if let Some(ft) = problem.value(&trial) {
                 if ft <= f + opts.armijo * t * slope && problem.admissible(&trial) {
-                    accepted = Some(trial);
+                    accepted = Some((trial, ft));
                     break;
                 }
             }
             t *= 0.5;
         }
-        let Some(next) = accepted else { break };
-        let moved = problem.step_length(&y, &(0..N).fold([0.0; N], |mut a, i| {
-            a[i] = next[i] - y[i];
-            a
-        }));
-        let Some((fn_, gn, hn)) = problem.eval(&next) else { break };
-        let gain = f - fn_;
+        let Some((next, ft)) = accepted else { break };
+        let step: [f64; N] = std::array::from_fn(|i| next[i] - y[i]);
+        let moved = problem.step_length(&y, &step);
+        let gain = f - ft;
         y = next;
-        f = fn_;
-        g = gn;
-        h = hn;
+        f = ft;
         if moved < opts.step_tolerance * edge_length || gain <= opts.decrease_tolerance * f.abs() {
             break;
         }
     }
-    let moved = problem.step_length(&y0, &(0..N).fold([0.0; N], |mut a, i| {
-        a[i] = y[i] - y0[i];
-        a
-    }));
+    let moved = problem.step_length(&y0, &std::array::from_fn(|i| y[i] - y0[i]));
     LocalResult { y, start_value, value: f, moved }
 }
 

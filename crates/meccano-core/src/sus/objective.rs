@@ -107,7 +107,8 @@ pub fn tet_distortion(metric: Metric, p: &[Point3; 4], delta: f64) -> Option<Loc
         Metric::MeanRatio => {
             let mut dda = [[0.0; 3]; 3];
             (0..3).for_each(|i| dda[i][i] = 2.0 * g2);
-            let u = h.powf(-2.0 / 3.0);
+            let c = h.cbrt();
+            let u = 1.0 / (c * c);
             let u1 = -2.0 / 3.0 * u / h * h1;
             let u2 = 10.0 / 9.0 * u / (h * h) * h1 * h1 - 2.0 / 3.0 * u / h * h2;
             (fro2, dfro, dda, u, u1, u2)
@@ -183,7 +184,10 @@ pub fn tet_distortion_value(metric: Metric, p: &[Point3; 4], delta: f64) -> Opti
     let (h, _, _) = regularised_det(sigma, delta)?;
     let fro2 = dot(s[0], s[0]) + dot(s[1], s[1]) + dot(s[2], s[2]);
     let v = match metric {
-        Metric::MeanRatio => fro2 / (3.0 * h.powf(2.0 / 3.0)),
+        Metric::MeanRatio => {
+            let c = h.cbrt();
+            fro2 / (3.0 * c * c)
+        }
         Metric::ConditionNumber => {
             let c1 = cross(s[2], s[0]);
             let c2 = cross(s[0], s[1]);
