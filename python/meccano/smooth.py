@@ -33,7 +33,7 @@ def _fixed_mask(fixed, n: int) -> np.ndarray:
 
 
 def smooth(points, tets, sweeps: int = 60, fixed=None, metric: str = "mean_ratio", epsilon: float = 1e-2,
-           tolerance: float = 1e-3, stall_sweeps: int = 15, newton_iterations: int = 4):
+           tolerance: float = 1e-3, stall_sweeps: int = 15, newton_iterations: int = 1):
     """Untangle and smooth a tetrahedral mesh by moving its inner nodes.
 
     points: #P by 3 float; tets: #T by 4 int (positively oriented where valid).

@@ -265,13 +265,9 @@ mod tests {
         (g, h)
     }
 
+    /// Alternate corners of the unit cube: a regular tetrahedron with edge sqrt 2.
     fn regular() -> [Point3; 4] {
-        [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.5, 3f64.sqrt() / 2.0, 0.0],
-            [0.5, 3f64.sqrt() / 6.0, (2.0f64 / 3.0).sqrt()],
-        ]
+        [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 1.0]]
     }
 
     #[test]

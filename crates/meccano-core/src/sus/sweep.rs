@@ -9,6 +9,7 @@
 //!     never drops;
 //!   - otherwise delta^2 = eps (eps - sigma_min), with sigma measured in units of the mean
 //!     sigma (total signed volume / #T), so eps means the same at every scale.
+//!
 //! Taking delta = 0 as soon as the mesh is valid (rather than only once sigma_min >= eps) keeps
 //! the barrier on valid graded meshes, whose smallest elements are far below eps * mean sigma.
 //!

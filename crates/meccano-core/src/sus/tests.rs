@@ -197,7 +197,8 @@ fn randomly_scrambled_mesh_is_untangled() {
 
 #[test]
 fn result_does_not_depend_on_thread_count() {
-    let (pts, tets, _) = tangled_ellipsoid(6, [1.6, 1.0, 0.6]);
+    let axes = [1.6, 1.0, 0.6];
+    let (pts, tets, cube) = tangled_ellipsoid(6, axes);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| untangle_and_smooth(&pts, &tets, &[], BoundaryMode::Fixed, &SusOptions::default()).unwrap())
@@ -206,6 +207,16 @@ fn result_does_not_depend_on_thread_count() {
     let bits = |p: &[Point3]| p.iter().flat_map(|x| x.map(f64::to_bits)).collect::<Vec<u64>>();
     assert_eq!(bits(&a.points), bits(&b.points));
     assert_eq!(a.log.len(), b.log.len());
+    // The same with sliding boundary nodes.
+    let chart = RadialCubeChart::new(&cube, axes, 1e-12);
+    let slide = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let opts = SusOptions { max_sweeps: 4, ..Default::default() };
+        pool.install(|| untangle_and_smooth(&a.points, &tets, &[], BoundaryMode::Sliding(&chart), &opts).unwrap())
+    };
+    let (c, d) = (slide(1), slide(2));
+    assert_ne!(bits(&c.points), bits(&a.points));
+    assert_eq!(bits(&c.points), bits(&d.points));
 }
 
 #[test]
