@@ -132,6 +132,13 @@ def test_ellipsoid_projected_cube_is_untangled(n, axes):
     assert np.array_equal(p0, pts) and np.array_equal(t0, tets), "inputs must not be modified"
 
 
+@pytest.mark.parametrize("metric,power", [("condition_number", 1.0), ("mean_ratio", 2.0)])
+def test_other_objectives_untangle(metric, power):
+    pts, tets = tangled_ellipsoid(5, (1.6, 1.0, 0.6))
+    new, log = meccano.smooth(pts, tets, metric=metric, power=power)
+    assert inverted(new, tets) == 0, log
+
+
 def test_random_large_perturbation_is_untangled():
     pts, tets = kuhn_cube(7)
     rng = np.random.default_rng(11)
@@ -211,6 +218,8 @@ def test_bad_input_gives_typed_errors():
         meccano.smooth(bad, tets)
     with pytest.raises(MeccanoError, match="metric"):
         meccano.smooth(pts, tets, metric="volume")
+    with pytest.raises(MeccanoError, match="power"):
+        meccano.smooth(pts, tets, power=0.5)
 
 
 def test_cli_smooth_roundtrip(tmp_path):

@@ -32,7 +32,7 @@ def _fixed_mask(fixed, n: int) -> np.ndarray:
     return mask
 
 
-def smooth(points, tets, sweeps: int = 60, fixed=None, metric: str = "mean_ratio", epsilon: float = 1e-2,
+def smooth(points, tets, sweeps: int = 60, fixed=None, metric: str = "mean_ratio", power: float = 1.0, epsilon: float = 1e-2,
            tolerance: float = 1e-3, stall_sweeps: int = 15, newton_iterations: int = 1):
     """Untangle and smooth a tetrahedral mesh by moving its inner nodes.
 
@@ -41,6 +41,8 @@ def smooth(points, tets, sweeps: int = 60, fixed=None, metric: str = "mean_ratio
     fixed: nodes that must not move, as a #P bool mask or an index array; boundary nodes
         (on faces that belong to one element) are always fixed.
     metric: "mean_ratio" (q1) or "condition_number" (q2).
+    power: p of the node objective, the sum over the node's elements of distortion^p (1: the
+        plain sum; larger weights the worst elements more).
     epsilon: eps of the delta rule, in units of the mean sigma.
     tolerance: once no element is inverted, stop when the mean quality changes by less than this
         fraction in a sweep (0 runs all ``sweeps``).
@@ -61,7 +63,7 @@ def smooth(points, tets, sweeps: int = 60, fixed=None, metric: str = "mean_ratio
     if p.ndim != 2 or p.shape[1] != 3:
         raise MeccanoError(f"points must be an N by 3 array, got shape {p.shape}")
     mask = _fixed_mask(fixed, len(p))
-    new, log, stop = _core.sus_smooth(p, t, mask, int(sweeps), metric, float(epsilon), float(tolerance),
+    new, log, stop = _core.sus_smooth(p, t, mask, int(sweeps), metric, float(power), float(epsilon), float(tolerance),
                                       int(stall_sweeps), int(newton_iterations))
     log[-1]["stop"] = stop
     return new, log

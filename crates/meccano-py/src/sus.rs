@@ -27,7 +27,7 @@ fn stop_name(s: StopReason) -> &'static str {
 /// Untangle and smooth: (new points #P by 3, per-sweep log as a list of dicts, stop reason).
 /// `fixed`: #P bool flags (or length 0); boundary nodes are always fixed.
 #[pyfunction]
-#[pyo3(signature = (points_, tets, fixed, max_sweeps, metric_name, epsilon, tolerance, stall_sweeps, newton_iterations))]
+#[pyo3(signature = (points_, tets, fixed, max_sweeps, metric_name, power, epsilon, tolerance, stall_sweeps, newton_iterations))]
 #[allow(clippy::too_many_arguments)]
 fn sus_smooth<'py>(
     py: Python<'py>,
@@ -36,6 +36,7 @@ fn sus_smooth<'py>(
     fixed: PyReadonlyArray1<'py, bool>,
     max_sweeps: usize,
     metric_name: &str,
+    power: f64,
     epsilon: f64,
     tolerance: f64,
     stall_sweeps: usize,
@@ -44,7 +45,7 @@ fn sus_smooth<'py>(
     let p = points(&points_, "points")?;
     let t = indices::<4>(&tets, "tetrahedron", p.len())?;
     let f: Vec<bool> = fixed.as_array().iter().copied().collect();
-    let mut opts = SusOptions { metric: metric(metric_name)?, max_sweeps, epsilon, tolerance, stall_sweeps, ..Default::default() };
+    let mut opts = SusOptions { metric: metric(metric_name)?, power, max_sweeps, epsilon, tolerance, stall_sweeps, ..Default::default() };
     opts.newton.max_iterations = newton_iterations;
     let out = py.detach(|| untangle_and_smooth(&p, &t, &f, BoundaryMode::Fixed, &opts)).map_err(core_err)?;
     let log = PyList::empty(py);

@@ -15,6 +15,8 @@ def add_parser(sub):
     p.add_argument("-o", "--output", required=True, help="output mesh; the format follows the file ending")
     p.add_argument("--sweeps", type=int, default=60, help="cap on the number of sweeps (default 60)")
     p.add_argument("--metric", choices=METRICS, default="mean_ratio", help="quality to optimise (default mean_ratio)")
+    p.add_argument("--power", type=float, default=1.0,
+                   help="p of the node objective, sum of distortion^p (default 1; larger weights the worst elements)")
     p.add_argument("--tolerance", type=float, default=1e-3,
                    help="stop once valid and the mean quality changes by less than this fraction (0: run all sweeps)")
     p.add_argument("--epsilon", type=float, default=1e-2, help="eps of the delta rule, in units of the mean sigma")
@@ -29,7 +31,7 @@ def run(args) -> int:
         tets = tets[:, [0, 2, 1, 3]]
         before = quality_report(pts, tets)
     print(format_quality_table(before, title=f"{args.mesh} (before)"))
-    new, log = smooth(pts, tets, sweeps=args.sweeps, fixed=None, metric=args.metric,
+    new, log = smooth(pts, tets, sweeps=args.sweeps, fixed=None, metric=args.metric, power=args.power,
                       epsilon=args.epsilon, tolerance=args.tolerance)
     print(f"{'sweep':>5} {'delta':>10} {'inverted':>9} {'min q1':>8} {'mean q1':>8} {'moved':>8} {'s':>7}")
     for r in log:

@@ -210,32 +210,51 @@ pub fn opposite_even(t: &[u32; 4], local: usize) -> [u32; 3] {
     }
 }
 
-/// Node objective K*(x) = sum over the node's tetrahedra, with derivatives.
+/// Node objective K*(x) = sum over the node's tetrahedra of eta*^p, with derivatives.
+/// (The 2003 paper's p-norm (sum eta*^p)^(1/p) has the same minimisers; p > 1 weights the worst
+/// tetrahedra more.)
 ///
 /// Inputs:
 ///   x         position of the free node
 ///   opposite  for each tetrahedron around the node, its other three vertices (`opposite_even`)
 ///   points    all points (#P), read for the other vertices
 ///   delta     regularisation
+///   power     p >= 1
 /// Output: K*, its gradient and Hessian; None if some term is infinite (delta = 0 and a
 ///   tetrahedron is flat or inverted at x).
-pub fn node_objective(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: &[Point3], delta: f64) -> Option<Local3> {
+pub fn node_objective(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: &[Point3], delta: f64, power: f64) -> Option<Local3> {
     let mut k = Local3::ZERO;
     for o in opposite {
         let p = [x, points[o[0] as usize], points[o[1] as usize], points[o[2] as usize]];
-        k.add(&tet_distortion(metric, &p, delta)?);
+        let t = tet_distortion(metric, &p, delta)?;
+        if power == 1.0 {
+            k.add(&t);
+            continue;
+        }
+        // d(e^p) = p e^(p-1) de; d2(e^p) = p e^(p-1) d2e + p (p-1) e^(p-2) de de^T.
+        let c1 = power * t.value.powf(power - 1.0);
+        let c2 = power * (power - 1.0) * t.value.powf(power - 2.0);
+        let mut u = Local3 { value: t.value.powf(power), grad: [0.0; 3], hess: [[0.0; 3]; 3] };
+        for i in 0..3 {
+            u.grad[i] = c1 * t.grad[i];
+            for j in 0..3 {
+                u.hess[i][j] = c1 * t.hess[i][j] + c2 * t.grad[i] * t.grad[j];
+            }
+        }
+        k.add(&u);
     }
     Some(k)
 }
 
-/// K*(x) and the largest single-tetrahedron term (at delta = 0 that is 1 / the worst local q).
-pub fn node_objective_value(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: &[Point3], delta: f64) -> Option<(f64, f64)> {
+/// K*(x) (as in `node_objective`) and the largest single-tetrahedron distortion eta* (at
+/// delta = 0 that is 1 / the worst local q).
+pub fn node_objective_value(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: &[Point3], delta: f64, power: f64) -> Option<(f64, f64)> {
     let mut sum = 0.0;
     let mut worst: f64 = 0.0;
     for o in opposite {
         let p = [x, points[o[0] as usize], points[o[1] as usize], points[o[2] as usize]];
         let v = tet_distortion_value(metric, &p, delta)?;
-        sum += v;
+        sum += if power == 1.0 { v } else { v.powf(power) };
         worst = worst.max(v);
     }
     Some((sum, worst))
@@ -328,6 +347,35 @@ mod tests {
             let o = opposite_even(&t, k);
             let q = [p[k], p[o[0] as usize], p[o[1] as usize], p[o[2] as usize]];
             assert!(sigma(&q) > 0.0, "local {k}");
+        }
+    }
+
+    #[test]
+    fn node_objective_power_matches_central_differences() {
+        // A node inside four tetrahedra on a twisted base.
+        let points = vec![[0.1, 0.05, 0.2], [1.0, 0.0, 0.0], [0.0, 1.1, 0.0], [-1.0, -0.9, 0.1], [0.1, 0.2, 1.0], [0.0, 0.1, -1.0]];
+        let tets = [[0u32, 1, 2, 4], [0, 2, 3, 4], [0, 3, 1, 4], [0, 2, 1, 5]];
+        let opposite: Vec<[u32; 3]> = tets.iter().map(|t| opposite_even(t, 0)).collect();
+        for (power, delta) in [(1.0, 0.0), (2.0, 0.0), (3.5, 0.1)] {
+            let x = points[0];
+            let k = node_objective(Metric::MeanRatio, x, &opposite, &points, delta, power).unwrap();
+            let (v, worst) = node_objective_value(Metric::MeanRatio, x, &opposite, &points, delta, power).unwrap();
+            assert!((v - k.value).abs() < 1e-12 * v);
+            assert!(worst.powf(power) <= v && v <= 4.0 * worst.powf(power));
+            let step = 1e-6;
+            for i in 0..3 {
+                let (mut a, mut b) = (x, x);
+                a[i] += step;
+                b[i] -= step;
+                let fa = node_objective(Metric::MeanRatio, a, &opposite, &points, delta, power).unwrap();
+                let fb = node_objective(Metric::MeanRatio, b, &opposite, &points, delta, power).unwrap();
+                let scale = k.grad.iter().map(|g| g.abs()).fold(1.0, f64::max);
+                assert!(((fa.value - fb.value) / (2.0 * step) - k.grad[i]).abs() < 1e-5 * scale, "p={power} grad {i}");
+                for j in 0..3 {
+                    let hs = k.hess.iter().flatten().map(|h| h.abs()).fold(1.0, f64::max);
+                    assert!(((fa.grad[j] - fb.grad[j]) / (2.0 * step) - k.hess[j][i]).abs() < 1e-4 * hs, "p={power} hess {i}{j}");
+                }
+            }
         }
     }
 

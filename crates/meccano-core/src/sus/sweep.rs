@@ -44,6 +44,8 @@ pub enum BoundaryMode<'a> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SusOptions {
     pub metric: Metric,
+    /// p of the node objective sum eta*^p (1: the plain sum; larger weights the worst elements).
+    pub power: f64,
     /// Hard cap on the number of sweeps.
     pub max_sweeps: usize,
     /// eps of the delta rule, in units of the mean sigma (1e-4 .. 1e-2 worked in the notes).
@@ -62,7 +64,7 @@ pub struct SusOptions {
 
 impl Default for SusOptions {
     fn default() -> Self {
-        SusOptions { metric: Metric::MeanRatio, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, wake_fraction: 1e-3, newton: NewtonOptions::default() }
+        SusOptions { metric: Metric::MeanRatio, power: 1.0, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, wake_fraction: 1e-3, newton: NewtonOptions::default() }
     }
 }
 
@@ -136,8 +138,11 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     if !fixed.is_empty() && fixed.len() != n {
         return Err(MeccanoError::BadShape { what: "fixed", expected: format!("{n} flags (one per point) or none"), got: format!("{}", fixed.len()) });
     }
-    if !(opts.epsilon > 0.0 && opts.epsilon.is_finite()) || !(opts.tolerance >= 0.0) {
-        return Err(MeccanoError::InvalidInput(format!("epsilon must be > 0 and tolerance >= 0, got {} and {}", opts.epsilon, opts.tolerance)));
+    if !(opts.epsilon > 0.0 && opts.epsilon.is_finite()) || !(opts.tolerance >= 0.0) || !(opts.power >= 1.0 && opts.power.is_finite()) {
+        return Err(MeccanoError::InvalidInput(format!(
+            "epsilon must be > 0, tolerance >= 0 and power >= 1, got {}, {} and {}",
+            opts.epsilon, opts.tolerance, opts.power
+        )));
     }
     let submesh = Submeshes::new(n, tets)?;
     let sigmas: Vec<f64> = tets.par_iter().map(|t| sigma(&t.map(|i| points[i as usize]))).collect();
@@ -224,7 +229,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                     if !(h > 0.0) {
                         return None;
                     }
-                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, delta: state.delta, floor: state.floor };
+                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta: state.delta, floor: state.floor };
                     if let (Some(u), Some(chart)) = (param[v as usize], chart) {
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
@@ -363,6 +368,7 @@ struct NodeContext<'a> {
     opposite: &'a [[u32; 3]],
     points: &'a [Point3],
     metric: Metric,
+    power: f64,
     delta: f64,
     /// With delta = 0: every tetrahedron around the node must stay exactly positive and keep
     /// its quality (q1 or q2, the optimised one) >= floor, the minimum at the sweep's start.
@@ -374,7 +380,7 @@ impl NodeContext<'_> {
     /// term, would fall below the floor. The margin covers the last-bit difference between
     /// 1 / term and the quality as `tet_quality` computes it.
     fn value_at(&self, x: Point3) -> Option<f64> {
-        let (sum, worst) = node_objective_value(self.metric, x, self.opposite, self.points, self.delta)?;
+        let (sum, worst) = node_objective_value(self.metric, x, self.opposite, self.points, self.delta, self.power)?;
         match self.floor {
             Some(floor) if worst * floor > 1.0 - 1e-12 => None,
             _ => Some(sum),
@@ -399,7 +405,7 @@ struct FreeNode<'a> {
 impl LocalProblem<3> for FreeNode<'_> {
     fn eval(&self, y: &[f64; 3]) -> Option<(f64, [f64; 3], [[f64; 3]; 3])> {
         let c = &self.ctx;
-        let k = node_objective(c.metric, *y, c.opposite, c.points, c.delta)?;
+        let k = node_objective(c.metric, *y, c.opposite, c.points, c.delta, c.power)?;
         Some((k.value, k.grad, k.hess))
     }
     fn value(&self, y: &[f64; 3]) -> Option<f64> {
@@ -439,7 +445,7 @@ impl LocalProblem<2> for SlidingNode<'_> {
         let c = &self.ctx;
         let x = self.chart.point(c.node, *y)?;
         let j = self.chart.jacobian(c.node, *y)?;
-        let k = node_objective(c.metric, x, c.opposite, c.points, c.delta)?;
+        let k = node_objective(c.metric, x, c.opposite, c.points, c.delta, c.power)?;
         let mut g = [0.0; 2];
         let mut h = [[0.0; 2]; 2];
         for a in 0..2 {
