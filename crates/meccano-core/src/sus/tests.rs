@@ -252,6 +252,39 @@ fn sliding_boundary_stays_on_the_surface_and_improves_quality() {
 }
 
 #[test]
+fn sliding_mode_from_a_tangled_start_untangles_first() {
+    // Boundary nodes wait while delta > 0 and slide once the mesh is valid.
+    let a = [1.6, 1.0, 0.6];
+    let (pts, tets, cube) = tangled_ellipsoid(6, a);
+    let chart = RadialCubeChart::new(&cube, a, 1e-12);
+    let out = untangle_and_smooth(&pts, &tets, &[], BoundaryMode::Sliding(&chart), &SusOptions::default()).unwrap();
+    assert_eq!(inverted(&out.points, &tets), 0, "{:?}", out.log);
+    let first_valid = out.log.iter().position(|r| r.inverted == 0).unwrap();
+    assert!(first_valid > 0);
+    assert!(out.parameters.iter().all(|&(v, _)| chart.on_surface(out.points[v as usize], 1e-12)));
+    assert!(out.parameters.iter().any(|&(v, _)| out.points[v as usize] != pts[v as usize]));
+}
+
+#[test]
+fn unrepairable_elements_end_in_a_reported_stall() {
+    // Without the chord split, the 4:1:1 ellipsoid leaves inverted elements whose four vertices
+    // are all on the (fixed) boundary: SUS must stop on the stall rule and say it failed.
+    let (cube, tets) = kuhn_cube(8);
+    let chart = RadialCubeChart::new(&cube, [2.0, 0.5, 0.5], 1e-12);
+    let pts: Vec<Point3> = cube.iter().map(|&c| if on_cube_boundary(c) { chart.map_cube_point(c) } else { c }).collect();
+    let stuck = tets
+        .iter()
+        .filter(|t| t.iter().all(|&v| on_cube_boundary(cube[v as usize])) && sigma(&t.map(|v| pts[v as usize])) <= 0.0)
+        .count();
+    assert!(stuck > 0);
+    let opts = SusOptions { stall_sweeps: 5, ..Default::default() };
+    let out = untangle_and_smooth(&pts, &tets, &[], BoundaryMode::Fixed, &opts).unwrap();
+    assert_eq!(out.stop, StopReason::Stalled);
+    assert!(!out.valid());
+    assert_eq!(inverted(&out.points, &tets), stuck, "only the unrepairable elements stay inverted");
+}
+
+#[test]
 fn typed_errors_on_bad_input() {
     let (pts, tets) = kuhn_cube(2);
     let o = SusOptions::default();
