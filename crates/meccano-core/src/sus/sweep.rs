@@ -221,9 +221,12 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         let (mut visited, mut moved_nodes) = (0, 0);
         let mut max_rel: f64 = 0.0;
         for class in &classes {
+            let visit = |v: u32| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0);
+            visited += class.iter().filter(|&&v| visit(v)).count();
+            // Only nodes that move are returned, each with its new position (and parameter).
             let updates: Vec<(u32, Point3, Option<[f64; 2]>, f64)> = class
                 .par_iter()
-                .filter(|&&v| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0))
+                .filter(|&&v| visit(v))
                 .filter_map(|&v| {
                     let h = submesh.mean_edge_length(v, &pts);
                     if !(h > 0.0) {
@@ -234,18 +237,19 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
                         let r = minimise(&p, u, h, &opts.newton);
+                        // An unmoved node keeps its coordinates (not the chart's re-evaluation).
+                        if r.y == u {
+                            return None;
+                        }
                         Some((v, chart.point(v, r.y)?, Some(r.y), r.moved / h))
                     } else {
-                        let r = minimise(&FreeNode { ctx }, pts[v as usize], h, &opts.newton);
-                        Some((v, r.y, None, r.moved / h))
+                        let x0 = pts[v as usize];
+                        let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
+                        (r.y != x0).then_some((v, r.y, None, r.moved / h))
                     }
                 })
                 .collect();
-            visited += updates.len();
             for (v, x, u, rel) in updates {
-                if x == pts[v as usize] {
-                    continue;
-                }
                 pts[v as usize] = x;
                 if u.is_some() {
                     param[v as usize] = u;
