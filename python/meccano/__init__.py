@@ -4,9 +4,9 @@ The public API works on numpy arrays; files go through :mod:`meccano.io` (meshio
 """
 from ._core import MeccanoError
 from . import io
-from .quality import quality_report, tet_quality
 from .bisection import Polycube, RefinementForest
+from .quality import quality_report, tet_quality
+from .smooth import smooth
 
-__all__ = ["MeccanoError", "quality_report", "tet_quality"]
-__all__ += ["Polycube", "RefinementForest"]
+__all__ = ["MeccanoError", "Polycube", "RefinementForest", "quality_report", "smooth", "tet_quality"]
 __version__ = "0.1.0"

@@ -5,14 +5,18 @@
 //! One module per stage of the pipeline:
 //!
 //! - [`geometry`]: exact predicates and the paper's quality metrics (q1, q2, q3).
+//! - [`bisection`]: Kossaczky bisection: polycube macro meshes, refinement, coarsening, the forest.
+//! - [`sus`]: simultaneous untangling and smoothing of tetrahedral meshes.
+//! - [`mesher`]: pipeline stages between the engines (inner-node relocation).
 //! - [`error`]: the typed errors every stage returns instead of panicking.
 //!
 //! Indices are `u32` in storage, coordinates `f64`; every tetrahedron we output is positively
 //! oriented (det [x1-x0, x2-x0, x3-x0] > 0).
 
+pub mod bisection;
 pub mod error;
 pub mod geometry;
 pub mod mesher;
+pub mod sus;
 
 pub use error::{MeccanoError, Result};
-pub mod bisection;

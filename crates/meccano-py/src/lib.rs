@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 mod bisection;
 mod convert;
 mod quality;
+mod sus;
 
 pyo3::create_exception!(_core, MeccanoError, pyo3::exceptions::PyValueError, "Invalid input to a meccano operation.");
 
@@ -15,5 +16,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
     quality::register(m)?;
     bisection::register(m)?;
+    sus::register(m)?;
     Ok(())
 }
