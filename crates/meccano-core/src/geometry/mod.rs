@@ -27,3 +27,20 @@ pub fn cross(a: Point3, b: Point3) -> Point3 {
 pub fn norm(a: Point3) -> f64 {
     dot(a, a).sqrt()
 }
+
+/// Length of the diagonal of a point set's axis-aligned bounding box (0 for no points).
+pub fn bbox_diagonal(points: &[Point3]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if points.is_empty() {
+        0.0
+    } else {
+        norm(sub(hi, lo))
+    }
+}

@@ -1,4 +1,11 @@
-//! Stages of the meccano pipeline that live between the engine modules: relocating inner nodes
-//! once the boundary nodes have been mapped onto the surface.
+//! The meccano pipeline (paper, Section 2), one file per step: the boundary map Pi
+//! ([`boundary_map`]), the approximation measure d(T) ([`approximation`]), refinement to a
+//! tolerance ([`adapt`]), the chord layer ([`chords`]), relocation of inner nodes
+//! ([`relocate`]) and the wiring with stage timings ([`pipeline`]).
 
+pub mod adapt;
+pub mod approximation;
+pub mod boundary_map;
+pub mod chords;
+pub mod pipeline;
 pub mod relocate;

@@ -46,6 +46,12 @@ pub trait BoundaryChart: Sync {
         Some(cols)
     }
 
+    /// Told when the optimiser has moved a node to parameter `u` (between independent sets,
+    /// never concurrently with `point` calls for that node's neighbours). Charts whose domain
+    /// depends on the neighbours' parameters (e.g. keeping a parametric mesh valid) track them
+    /// here; the default ignores it.
+    fn moved(&self, _node: u32, _u: [f64; 2]) {}
+
     /// Finite-difference step in parameter units for the default `jacobian`.
     fn fd_step(&self) -> f64 {
         1e-7

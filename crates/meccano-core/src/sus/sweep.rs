@@ -26,7 +26,7 @@ use crate::error::{MeccanoError, Result};
 use crate::geometry::predicates::orient3d;
 use crate::geometry::quality::{mesh_quality, sigma, TetQuality};
 use crate::geometry::tet_mesh::boundary_faces;
-use crate::geometry::{cross, dot, norm, sub, Point3};
+use crate::geometry::{bbox_diagonal, cross, dot, norm, sub, Point3};
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::time::Instant;
@@ -168,7 +168,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     let mut param: Vec<Option<[f64; 2]>> = vec![None; n];
     let mut node_faces: Vec<Vec<[u32; 3]>> = vec![Vec::new(); n];
     if let Some(chart) = chart {
-        let diag = bbox_diagonal(points);
+        let diag = bbox_diagonal(points).max(f64::MIN_POSITIVE);
         for v in 0..n {
             if !on_boundary[v] || user_fixed(v) || submesh.tets(v as u32).is_empty() {
                 continue;
@@ -251,8 +251,11 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                 .collect();
             for (v, x, u, rel) in updates {
                 pts[v as usize] = x;
-                if u.is_some() {
+                if let Some(uv) = u {
                     param[v as usize] = u;
+                    if let Some(chart) = chart {
+                        chart.moved(v, uv);
+                    }
                 }
                 moved_nodes += 1;
                 max_rel = max_rel.max(rel);
@@ -296,18 +299,6 @@ impl SweepRecord {
             Metric::ConditionNumber => self.mean_q2,
         }
     }
-}
-
-fn bbox_diagonal(points: &[Point3]) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    norm(sub(hi, lo)).max(f64::MIN_POSITIVE)
 }
 
 #[allow(clippy::too_many_arguments)]

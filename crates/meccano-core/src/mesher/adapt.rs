@@ -1,0 +1,78 @@
+//! Local Kossaczky refinement of the meccano until every boundary triangle approximates the
+//! surface: d(T) <= eps (Section 2, step 3). Each round tests only the boundary faces of the
+//! leaves the previous round created; the others passed already and did not change.
+
+use super::approximation::triangle_distance;
+use super::boundary_map::BoundaryMap;
+use crate::bisection::Forest;
+use crate::error::Result;
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptOptions {
+    /// Absolute tolerance on d(T) (a volume).
+    pub eps: f64,
+    /// Uniform bisections of the 6 Kuhn tetrahedra before adapting (3 per halving of h).
+    pub min_level: u32,
+    /// No leaf is refined beyond this level (a guard against surfaces the tolerance cannot be
+    /// met on, e.g. a kink finer than the tolerance allows); the report says when it bit.
+    pub max_level: u8,
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AdaptStats {
+    pub rounds: usize,
+    pub faces_tested: usize,
+    /// Largest d(T) over the final boundary faces.
+    pub max_distance: f64,
+    /// Boundary faces left above eps because their leaf reached `max_level`.
+    pub faces_at_level_cap: usize,
+}
+
+/// Refines `forest` (on the unit cube) until every boundary face has d(T) <= eps.
+///
+/// Inputs: forest whose boundary is the unit cube's, Pi, options; `progress(round, leaves)`
+/// is told after each round.
+/// Output: statistics; the forest holds the refined mesh.
+pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &AdaptOptions, progress: &mut dyn FnMut(usize, usize)) -> Result<AdaptStats> {
+    let mut stats = AdaptStats::default();
+    if opts.min_level > 0 {
+        forest.refine_times(&forest.leaves(), opts.min_level, &mut ())?;
+    }
+    // None = every leaf is a candidate (first round).
+    let mut candidate: Option<Vec<bool>> = None;
+    loop {
+        let faces: Vec<_> = forest
+            .boundary_faces()
+            .into_iter()
+            .filter(|f| candidate.as_ref().is_none_or(|c| c[f.leaf as usize]))
+            .collect();
+        stats.faces_tested += faces.len();
+        let over: Vec<Option<u32>> = faces
+            .par_iter()
+            .map(|f| {
+                let d = triangle_distance(map, f.nodes.map(|n| forest.node_coords(n)))?;
+                Ok((d > opts.eps).then_some(f.leaf))
+            })
+            .collect::<Result<_>>()?;
+        let mut marked: Vec<u32> = over.into_iter().flatten().filter(|&e| forest.level(e) < opts.max_level).collect();
+        marked.dedup();
+        if marked.is_empty() {
+            break;
+        }
+        let new = forest.refine(&marked)?;
+        stats.rounds += 1;
+        let mut c = vec![false; forest.n_element_slots()];
+        new.iter().for_each(|&e| c[e as usize] = true);
+        candidate = Some(c);
+        progress(stats.rounds, forest.n_leaves());
+    }
+    let all: Vec<f64> = forest
+        .boundary_faces()
+        .par_iter()
+        .map(|f| triangle_distance(map, f.nodes.map(|n| forest.node_coords(n))))
+        .collect::<Result<_>>()?;
+    stats.max_distance = all.iter().cloned().fold(0.0, f64::max);
+    stats.faces_at_level_cap = all.iter().filter(|&&d| d > opts.eps).count();
+    Ok(stats)
+}

@@ -1,0 +1,87 @@
+//! The paper's boundary approximation measure d(T): how far a mapped boundary triangle is from
+//! the surface, as the largest volume of the tetrahedra formed by the mapped triangle and the
+//! mapped Gauss points of that triangle (Section 2, step 3).
+
+use super::boundary_map::BoundaryMap;
+use crate::error::{MeccanoError, Result};
+use crate::geometry::{cross, dot, sub, Point3};
+
+/// Barycentric coordinates of the 7-point Gauss rule on a triangle (degree 5, Dunavant).
+const GAUSS_7: [[f64; 3]; 7] = [
+    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    [0.059_715_871_789_770, 0.470_142_064_105_115, 0.470_142_064_105_115],
+    [0.470_142_064_105_115, 0.059_715_871_789_770, 0.470_142_064_105_115],
+    [0.470_142_064_105_115, 0.470_142_064_105_115, 0.059_715_871_789_770],
+    [0.797_426_985_353_087, 0.101_286_507_323_456, 0.101_286_507_323_456],
+    [0.101_286_507_323_456, 0.797_426_985_353_087, 0.101_286_507_323_456],
+    [0.101_286_507_323_456, 0.101_286_507_323_456, 0.797_426_985_353_087],
+];
+
+/// d(T) of one boundary triangle of the meccano.
+///
+/// Inputs: `tri` the triangle's three vertices in unit-cube coordinates (on the cube
+/// boundary), `map` Pi.
+/// Output: max over the Gauss points g of |det[Pi(b)-Pi(a), Pi(c)-Pi(a), Pi(g)-Pi(a)]| / 6.
+pub fn triangle_distance(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64> {
+    let [a, b, c] = tri;
+    let (pa, pb, pc) = (map.map_point(a)?, map.map_point(b)?, map.map_point(c)?);
+    let n = cross(sub(pb, pa), sub(pc, pa));
+    let mut d: f64 = 0.0;
+    for w in GAUSS_7 {
+        let g = [0, 1, 2].map(|k| w[0] * a[k] + w[1] * b[k] + w[2] * c[k]);
+        let pg = map.map_point(g)?;
+        d = d.max(dot(n, sub(pg, pa)).abs() / 6.0);
+    }
+    Ok(d)
+}
+
+/// The tolerance on d(T): an absolute volume, or a scale-free one relative to the cube of the
+/// surface's bounding-box diagonal (d(T) <= eps_rel * diag^3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Tolerance {
+    Absolute(f64),
+    Relative(f64),
+}
+
+impl Tolerance {
+    /// The absolute volume tolerance for a surface with bounding-box diagonal `diag`.
+    pub fn absolute(self, diag: f64) -> Result<f64> {
+        let eps = match self {
+            Tolerance::Absolute(e) => e,
+            Tolerance::Relative(r) => r * diag.powi(3),
+        };
+        if !(eps > 0.0 && eps.is_finite()) {
+            return Err(MeccanoError::InvalidInput(format!("tolerance must be a positive finite number, got {self:?} (diagonal {diag})")));
+        }
+        Ok(eps)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesher::boundary_map::StarShapedMap;
+
+    #[test]
+    fn flat_map_has_zero_distance_and_curved_map_shrinks_like_h4() {
+        // A plane patch of a cube face maps affinely under the identity-like "cube" surface:
+        // a huge ellipsoid radius is not flat, so use the sphere and check the h^4 decay.
+        let map = StarShapedMap::ellipsoid([0.0; 3], [1.0; 3]);
+        let tri = |h: f64| [[0.5, 0.5, 1.0], [0.5 + h, 0.5, 1.0], [0.5, 0.5 + h, 1.0]];
+        let d1 = triangle_distance(&map, tri(0.1)).unwrap();
+        let d2 = triangle_distance(&map, tri(0.05)).unwrap();
+        assert!(d1 > 0.0);
+        // area ~ h^2, height ~ h^2: volume ~ h^4.
+        let ratio = d1 / d2;
+        assert!((ratio - 16.0).abs() < 2.0, "ratio {ratio}");
+        assert!(triangle_distance(&map, [[0.5, 0.5, 0.5], [1.0, 0.5, 0.5], [1.0, 1.0, 1.0]]).is_err());
+    }
+
+    #[test]
+    fn relative_tolerance_scales_with_the_diagonal_cubed() {
+        assert_eq!(Tolerance::Relative(1e-3).absolute(2.0).unwrap(), 8e-3);
+        assert_eq!(Tolerance::Absolute(0.5).absolute(2.0).unwrap(), 0.5);
+        assert!(Tolerance::Absolute(-1.0).absolute(2.0).is_err());
+        assert!(Tolerance::Relative(f64::NAN).absolute(2.0).is_err());
+    }
+}

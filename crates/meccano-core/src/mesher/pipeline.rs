@@ -1,0 +1,273 @@
+//! The meccano method end to end (paper, Section 2): cube meccano, coarse mesh of 6 Kuhn
+//! tetrahedra, Kossaczky refinement until d(T) <= eps on the boundary, the chord layer, the
+//! mapping of the boundary nodes by Pi, harmonic relocation of the inner nodes, and SUS with
+//! the boundary nodes sliding on the surface. Every stage is timed.
+
+use super::adapt::{refine_to_tolerance, AdaptOptions, AdaptStats};
+use super::approximation::Tolerance;
+use super::boundary_map::BoundaryMap;
+use super::chords::chord_layer;
+use super::relocate::harmonic_relocation;
+use crate::bisection::Polycube;
+use crate::error::{MeccanoError, Result};
+use crate::geometry::distance::sampled_hausdorff;
+use crate::geometry::predicates::orient3d;
+use crate::geometry::tet_mesh::{boundary_faces, mesh_report, MeshReport, TetMesh};
+use crate::geometry::{bbox_diagonal, Point3};
+use crate::sus::chart::BoundaryChart;
+use crate::sus::submesh::Submeshes;
+use crate::sus::sweep::{untangle_and_smooth, BoundaryMode, StopReason, SusOptions};
+use std::cmp::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering as Mem};
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshOptions {
+    pub tolerance: Tolerance,
+    /// Uniform bisections before adapting (default 9: 8 cubes per side, 3072 tetrahedra).
+    pub min_level: u32,
+    pub max_level: u8,
+    pub sus: SusOptions,
+}
+
+/// Default scale-free tolerance on d(T): 2e-7 of the bounding-box diagonal cubed.
+pub const DEFAULT_EPS_REL: f64 = 2e-7;
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        MeshOptions { tolerance: Tolerance::Relative(DEFAULT_EPS_REL), min_level: 9, max_level: 30, sus: SusOptions::default() }
+    }
+}
+
+/// Wall-clock seconds of each stage.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageTimes {
+    pub refine: f64,
+    pub chords: f64,
+    pub map_boundary: f64,
+    pub relocate: f64,
+    pub sus: f64,
+    pub report: f64,
+    pub total: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshOutput {
+    /// #P by 3 node positions in the solid.
+    pub points: Vec<Point3>,
+    /// #T by 4 positively oriented tetrahedra.
+    pub tets: Vec<[u32; 4]>,
+    /// #P by 3 each node's position in the user's cube (the volume parameterization).
+    pub parametric: Vec<Point3>,
+    /// #P whether the node is on the surface.
+    pub boundary: Vec<bool>,
+    /// #T forest leaf of each tetrahedron (the chord layer's map back to the forest).
+    pub leaf_of_tet: Vec<u32>,
+    pub eps: f64,
+    pub adapt: AdaptStats,
+    pub forest_leaves: usize,
+    pub chord_splits: usize,
+    pub inverted_after_mapping: usize,
+    pub sus_sweeps: usize,
+    pub sus_stop: StopReason,
+    pub report: MeshReport,
+    /// Two-sided sampled distance between the output boundary and the input surface:
+    /// (output -> input, input -> output), and the input's bounding-box diagonal.
+    pub hausdorff: (f64, f64),
+    pub diagonal: f64,
+    pub times: StageTimes,
+}
+
+/// Meshes the solid bounded by a surface.
+///
+/// Inputs: `map` Pi from the unit cube's boundary onto the surface; the surface itself
+/// (V #V by 3, F #F by 3) for the approximation error; options; `progress(stage, done, total)`
+/// called as stages advance (`done` = refinement round or 1 at a stage's end).
+/// Output: the mesh, its parametric coordinates, statistics and stage times.
+/// Errors: a bad tolerance, a map that fails on a cube point, a mesh SUS cannot untangle
+/// (typed, with the count left inverted).
+pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32; 3]], opts: &MeshOptions, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<MeshOutput> {
+    let t_all = Instant::now();
+    let mut times = StageTimes::default();
+    let diagonal = bbox_diagonal(surface_v);
+    let eps = opts.tolerance.absolute(diagonal)?;
+    let (origin, edge) = map.cube();
+    let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
+
+    // Cube meccano, 6 Kuhn tetrahedra, refinement until d(T) <= eps.
+    let t = Instant::now();
+    let cube = Polycube::new(&[[0, 0, 0]])?;
+    let mut forest = cube.forest();
+    let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level }, &mut |r, n| progress("refine", r, n))?;
+    let leaves = forest.leaf_mesh();
+    times.refine = t.elapsed().as_secs_f64();
+    let forest_leaves = leaves.tets.len();
+    drop(forest);
+
+    let t = Instant::now();
+    let layer = chord_layer(&leaves.points, &leaves.tets);
+    drop(leaves);
+    let (unit, tets) = (layer.points, layer.tets);
+    times.chords = t.elapsed().as_secs_f64();
+    progress("chords", 1, 1);
+
+    // Boundary nodes onto the surface by Pi.
+    let t = Instant::now();
+    let n = unit.len();
+    let mut boundary = vec![false; n];
+    boundary_faces(&tets).iter().flatten().for_each(|&v| boundary[v as usize] = true);
+    let b_nodes: Vec<u32> = (0..n as u32).filter(|&v| boundary[v as usize]).collect();
+    let mapped = map.map_points(&b_nodes.iter().map(|&v| unit[v as usize]).collect::<Vec<_>>())?;
+    let mut target: Vec<Point3> = unit.iter().map(|&q| to_user(q)).collect();
+    for (&v, &x) in b_nodes.iter().zip(&mapped) {
+        target[v as usize] = x;
+    }
+    times.map_boundary = t.elapsed().as_secs_f64();
+    progress("map", 1, 1);
+
+    // Inner nodes: harmonic extension of the boundary displacement (user-cube positions, so
+    // the displacement is in the solid's units).
+    let t = Instant::now();
+    let user: Vec<Point3> = unit.iter().map(|&q| to_user(q)).collect();
+    let placed = harmonic_relocation(&user, &tets, &target, &boundary)?;
+    times.relocate = t.elapsed().as_secs_f64();
+    progress("relocate", 1, 1);
+
+    // SUS, boundary nodes sliding on the surface in their cube-face coordinates.
+    let t = Instant::now();
+    let chart = MeccanoChart::new(map, &unit, &tets, &boundary)?;
+    let outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
+    times.sus = t.elapsed().as_secs_f64();
+    progress("sus", 1, 1);
+    let inverted_after_mapping = outcome.log[0].inverted;
+    if !outcome.valid() {
+        let left = outcome.log.last().map_or(0, |r| r.inverted);
+        return Err(MeccanoError::InvalidInput(format!(
+            "untangling failed: {left} of {} tetrahedra are still inverted after {} sweeps ({:?}); try a smaller tolerance",
+            tets.len(),
+            outcome.log.len() - 1,
+            outcome.stop
+        )));
+    }
+    let mut unit_final = unit;
+    for &(v, u) in &outcome.parameters {
+        unit_final[v as usize] = chart.cube_point(v, u);
+    }
+    let parametric: Vec<Point3> = unit_final.iter().map(|&q| to_user(q)).collect();
+
+    let t = Instant::now();
+    let mesh = TetMesh::new(outcome.points, tets)?;
+    let report = mesh_report(&mesh, false);
+    let (surf_v, surf_f) = boundary_surface(&mesh.points, &mesh.tets);
+    let hausdorff = sampled_hausdorff(&surf_v, &surf_f, surface_v, surface_f);
+    times.report = t.elapsed().as_secs_f64();
+    times.total = t_all.elapsed().as_secs_f64();
+    progress("report", 1, 1);
+    Ok(MeshOutput {
+        points: mesh.points,
+        tets: mesh.tets,
+        parametric,
+        boundary,
+        leaf_of_tet: layer.leaf_of_tet,
+        eps,
+        adapt,
+        forest_leaves,
+        chord_splits: layer.splits.len(),
+        inverted_after_mapping,
+        sus_sweeps: outcome.log.len() - 1,
+        sus_stop: outcome.stop,
+        report,
+        hausdorff,
+        diagonal,
+        times,
+    })
+}
+
+/// Pi as a SUS chart: a node inside a cube face slides in that face's two free coordinates;
+/// nodes on cube edges and corners stay fixed. A move is admissible only if it keeps the node
+/// strictly inside its face and every parametric tetrahedron around it positive, so the
+/// parametric mesh stays valid (the volume parameterization stays one-to-one).
+struct MeccanoChart<'a> {
+    map: &'a dyn BoundaryMap,
+    /// Per node: (axis, side) of its face, for face nodes.
+    face: Vec<Option<(usize, f64)>>,
+    /// Current unit-cube position of every node (bit patterns; updated by `moved`).
+    unit: Vec<[AtomicU64; 3]>,
+    submesh: Submeshes,
+}
+
+impl<'a> MeccanoChart<'a> {
+    fn new(map: &'a dyn BoundaryMap, unit: &[Point3], tets: &[[u32; 4]], boundary: &[bool]) -> Result<MeccanoChart<'a>> {
+        let face = unit
+            .iter()
+            .zip(boundary)
+            .map(|(q, &b)| {
+                let on: Vec<usize> = (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).collect();
+                (b && on.len() == 1).then(|| (on[0], q[on[0]]))
+            })
+            .collect();
+        let unit = unit.iter().map(|q| q.map(|c| AtomicU64::new(c.to_bits()))).collect();
+        Ok(MeccanoChart { map, face, unit, submesh: Submeshes::new(boundary.len(), tets)? })
+    }
+
+    fn cube_point(&self, node: u32, u: [f64; 2]) -> Point3 {
+        let (axis, side) = self.face[node as usize].expect("only face nodes have parameters");
+        let mut q = [0.0; 3];
+        q[axis] = side;
+        q[(axis + 1) % 3] = u[0];
+        q[(axis + 2) % 3] = u[1];
+        q
+    }
+
+    fn unit_of(&self, v: u32) -> Point3 {
+        self.unit[v as usize].each_ref().map(|a| f64::from_bits(a.load(Mem::Relaxed)))
+    }
+}
+
+impl BoundaryChart for MeccanoChart<'_> {
+    fn parameter(&self, node: u32) -> Option<[f64; 2]> {
+        let (axis, _) = self.face[node as usize]?;
+        let q = self.unit_of(node);
+        Some([q[(axis + 1) % 3], q[(axis + 2) % 3]])
+    }
+
+    fn point(&self, node: u32, u: [f64; 2]) -> Option<Point3> {
+        if !(u[0] > 0.0 && u[0] < 1.0 && u[1] > 0.0 && u[1] < 1.0) {
+            return None;
+        }
+        let q = self.cube_point(node, u);
+        let positive = self.submesh.opposite(node).iter().all(|o| orient3d(q, self.unit_of(o[0]), self.unit_of(o[1]), self.unit_of(o[2])) == Ordering::Greater);
+        if !positive {
+            return None;
+        }
+        self.map.map_point(q).ok()
+    }
+
+    fn moved(&self, node: u32, u: [f64; 2]) {
+        let q = self.cube_point(node, u);
+        for k in 0..3 {
+            self.unit[node as usize][k].store(q[k].to_bits(), Mem::Relaxed);
+        }
+    }
+}
+
+/// The boundary surface of a tetrahedral mesh with only its own vertices (compacted).
+/// Returns (V #Vb by 3, F #Fb by 3, outward).
+pub fn boundary_surface(points: &[Point3], tets: &[[u32; 4]]) -> (Vec<Point3>, Vec<[u32; 3]>) {
+    let faces = boundary_faces(tets);
+    let mut slot = vec![u32::MAX; points.len()];
+    let mut v = Vec::new();
+    let f = faces
+        .iter()
+        .map(|f| {
+            f.map(|x| {
+                if slot[x as usize] == u32::MAX {
+                    slot[x as usize] = v.len() as u32;
+                    v.push(points[x as usize]);
+                }
+                slot[x as usize]
+            })
+        })
+        .collect();
+    (v, f)
+}

@@ -1,0 +1,238 @@
+//! The meccano pipeline end to end on analytic star-shaped surfaces (Pi = the ray from the
+//! cube centre), and the chord layer on Kuhn meshes.
+
+use meccano_core::bisection::Polycube;
+use meccano_core::geometry::predicates::orient3d;
+use meccano_core::geometry::tet_mesh::boundary_faces;
+use meccano_core::geometry::{norm, sub, Point3};
+use meccano_core::mesher::approximation::Tolerance;
+use meccano_core::mesher::boundary_map::StarShapedMap;
+use meccano_core::mesher::chords::{all_boundary_counts, chord_layer, Split};
+use meccano_core::mesher::pipeline::{mesh_solid, MeshOptions, MeshOutput};
+use std::cmp::Ordering;
+use std::collections::HashMap;
+
+fn bumpy() -> StarShapedMap {
+    StarShapedMap {
+        center: [0.3, -0.2, 0.1],
+        semi_axes: [1.6, 1.0, 0.7],
+        bumps: vec![(0.08, [3.0, 0.0, 2.0]), (0.05, [0.0, 4.0, -1.0])],
+        cube_edge: 0.8,
+    }
+}
+
+fn run(map: &StarShapedMap, eps_rel: f64, min_level: u32) -> MeshOutput {
+    let (v, f) = map.triangulate(24);
+    let opts = MeshOptions { tolerance: Tolerance::Relative(eps_rel), min_level, ..MeshOptions::default() };
+    mesh_solid(map, &v, &f, &opts, &mut |_, _, _| {}).expect("analytic surfaces mesh")
+}
+
+/// The checks every output must pass.
+fn check_mesh(map: &StarShapedMap, m: &MeshOutput) {
+    let p = |v: u32| m.points[v as usize];
+    // Valid: every tetrahedron positive by the exact predicate.
+    for (i, t) in m.tets.iter().enumerate() {
+        assert_eq!(orient3d(p(t[0]), p(t[1]), p(t[2]), p(t[3])), Ordering::Greater, "tet {i} not positive");
+    }
+    assert_eq!(m.report.quality.inverted, 0);
+    // Conforming: each face in one or two tetrahedra, opposite orientations when two.
+    let mut faces: HashMap<[u32; 3], Vec<bool>> = HashMap::new();
+    for t in &m.tets {
+        for f in [[t[1], t[2], t[3]], [t[0], t[3], t[2]], [t[0], t[1], t[3]], [t[0], t[2], t[1]]] {
+            let mut s = f;
+            s.sort_unstable();
+            // Parity of the sort = orientation of the face as seen from this tetrahedron.
+            let even = (f[0] == s[0] && f[1] == s[1]) || (f[1] == s[0] && f[2] == s[1]) || (f[2] == s[0] && f[0] == s[1]);
+            faces.entry(s).or_default().push(even);
+        }
+    }
+    for (f, o) in &faces {
+        assert!(o.len() <= 2, "face {f:?} in {} tetrahedra", o.len());
+        if o.len() == 2 {
+            assert_ne!(o[0], o[1], "face {f:?} has the same orientation in both tetrahedra");
+        }
+    }
+    // Closed manifold boundary: every boundary edge in exactly two boundary faces, used once
+    // in each direction.
+    let bf = boundary_faces(&m.tets);
+    let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+    for f in &bf {
+        for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])] {
+            *edges.entry((a, b)).or_default() += 1;
+        }
+    }
+    for (&(a, b), &c) in &edges {
+        assert_eq!(c, 1, "directed edge ({a},{b}) used {c} times");
+        assert_eq!(edges.get(&(b, a)), Some(&1), "boundary edge ({a},{b}) is open");
+    }
+    // Euler characteristic 2 (a sphere).
+    let nb = m.boundary.iter().filter(|&&b| b).count() as i64;
+    assert_eq!(nb - edges.len() as i64 / 2 + bf.len() as i64, 2);
+    // Boundary nodes on the surface.
+    for (v, &b) in m.boundary.iter().enumerate() {
+        if b {
+            let x = m.points[v];
+            let d = sub(x, map.center);
+            let s = map.surface_point(d.map(|c| c / norm(d)));
+            assert!(norm(sub(s, x)) < 1e-9, "boundary node {v} is {} off the surface", norm(sub(s, x)));
+        }
+    }
+    // Parametric coordinates: positive images inside the cube.
+    let (origin, edge) = ((map.center.map(|c| c - 0.5 * map.cube_edge)), map.cube_edge);
+    let q = |v: u32| m.parametric[v as usize];
+    for (i, t) in m.tets.iter().enumerate() {
+        assert_eq!(orient3d(q(t[0]), q(t[1]), q(t[2]), q(t[3])), Ordering::Greater, "parametric image of tet {i} not positive");
+    }
+    for (v, x) in m.parametric.iter().enumerate() {
+        for k in 0..3 {
+            let u = (x[k] - origin[k]) / edge;
+            assert!((-1e-12..=1.0 + 1e-12).contains(&u), "node {v} parametric {x:?} outside the cube");
+        }
+        if m.boundary[v] {
+            let u = x.map(|c| c);
+            let on = (0..3).any(|k| ((u[k] - origin[k]) / edge).abs() < 1e-12 || ((u[k] - origin[k]) / edge - 1.0).abs() < 1e-12);
+            assert!(on, "boundary node {v} not on the cube boundary in parameter space");
+        }
+    }
+    // Item 5: nothing with four boundary vertices, no interior face with three.
+    assert_eq!(all_boundary_counts(m.points.len(), &m.tets), (0, 0));
+}
+
+#[test]
+fn ellipsoid_and_bumpy_surface_give_valid_meshes() {
+    let e = StarShapedMap::ellipsoid([0.0; 3], [2.0, 0.5, 0.5]);
+    let m = run(&e, 2e-6, 6);
+    check_mesh(&e, &m);
+    assert!(m.adapt.faces_at_level_cap == 0 && m.adapt.max_distance <= m.eps);
+    let b = bumpy();
+    let m = run(&b, 5e-7, 6);
+    check_mesh(&b, &m);
+    assert!(m.adapt.max_distance <= m.eps);
+    // The surface error is small relative to the size.
+    assert!(m.hausdorff.0.max(m.hausdorff.1) < 0.05 * m.diagonal, "{:?}", m.hausdorff);
+}
+
+#[test]
+fn smaller_tolerance_refines_more_and_approximates_better() {
+    let b = bumpy();
+    let coarse = run(&b, 4e-6, 3);
+    let fine = run(&b, 4e-7, 3);
+    assert!(fine.forest_leaves > coarse.forest_leaves);
+    assert!(fine.adapt.max_distance < coarse.adapt.max_distance);
+    assert!(fine.hausdorff.1 < coarse.hausdorff.1, "{:?} vs {:?}", fine.hausdorff, coarse.hausdorff);
+}
+
+#[test]
+fn same_mesh_with_one_and_two_threads() {
+    let b = bumpy();
+    let go = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run(&b, 1e-6, 6))
+    };
+    let (a, c) = (go(1), go(2));
+    assert_eq!(a.tets, c.tets);
+    assert_eq!(a.points, c.points);
+    assert_eq!(a.parametric, c.parametric);
+}
+
+/// The translated Kuhn grid of the notes: n^3 cubes on [0,1]^3, each cut into the 6 Kuhn
+/// tetrahedra around its (1,1,1) diagonal (every diagonal points the same way).
+fn kuhn(n: usize) -> (Vec<Point3>, Vec<[u32; 4]>) {
+    let id = |i: usize, j: usize, k: usize| (i + (n + 1) * (j + (n + 1) * k)) as u32;
+    let mut p = Vec::new();
+    for k in 0..=n {
+        for j in 0..=n {
+            for i in 0..=n {
+                p.push([i, j, k].map(|c| c as f64 / n as f64));
+            }
+        }
+    }
+    let mut t = Vec::new();
+    let unit = |a: usize| [(a == 0) as usize, (a == 1) as usize, (a == 2) as usize];
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                for perm in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+                    let mut c = [i, j, k];
+                    let mut tet = [id(c[0], c[1], c[2]); 4];
+                    for (s, &a) in perm.iter().enumerate() {
+                        let e = unit(a);
+                        c = [c[0] + e[0], c[1] + e[1], c[2] + e[2]];
+                        tet[s + 1] = id(c[0], c[1], c[2]);
+                    }
+                    let [a, b, cc, d] = tet.map(|v| p[v as usize]);
+                    if orient3d(a, b, cc, d) == Ordering::Less {
+                        tet.swap(2, 3);
+                    }
+                    t.push(tet);
+                }
+            }
+        }
+    }
+    (p, t)
+}
+
+#[test]
+fn chord_layer_on_kuhn_cubes_matches_the_notes() {
+    for n in [4usize, 8] {
+        let (p, t) = kuhn(n);
+        let (four, _) = all_boundary_counts(p.len(), &t);
+        assert_eq!(four, 18 * n - 12, "n = {n}");
+        let layer = chord_layer(&p, &t);
+        let edges = layer.splits.iter().filter(|s| matches!(s, Split::Edge { .. })).count();
+        assert_eq!(edges, 12 * (n - 1), "n = {n}");
+        assert_eq!(all_boundary_counts(layer.points.len(), &layer.tets), (0, 0));
+        // Positive, same volume, every new tetrahedron inside its leaf.
+        let vol = |pts: &[Point3], t: &[u32; 4]| {
+            let [a, b, c, d] = t.map(|v| pts[v as usize]);
+            let (u, v, w) = (sub(b, a), sub(c, a), sub(d, a));
+            u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0])
+        };
+        let mut by_leaf = vec![0.0; t.len()];
+        for (i, tt) in layer.tets.iter().enumerate() {
+            let v = vol(&layer.points, tt);
+            assert!(v > 0.0);
+            by_leaf[layer.leaf_of_tet[i] as usize] += v;
+        }
+        for (i, tt) in t.iter().enumerate() {
+            assert!((by_leaf[i] - vol(&p, tt)).abs() < 1e-12, "leaf {i} volume not preserved");
+        }
+        // Deterministic: the layer of the same leaf mesh is the same.
+        assert_eq!(chord_layer(&p, &t), layer);
+    }
+}
+
+#[test]
+fn kossaczky_meshes_keep_no_all_boundary_element_after_the_layer() {
+    // Uniform bisection: subcube diagonals radiate from the parent cube's centre, so levels
+    // 3k have no chord at all; intermediate levels and graded meshes can have some.
+    let mut f = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
+    let mut seen = 0;
+    for level in 1..=7 {
+        f.refine(&f.leaves()).unwrap();
+        let l = f.leaf_mesh();
+        let before = all_boundary_counts(l.points.len(), &l.tets);
+        if level % 3 == 0 {
+            assert_eq!(before.0, 0, "level {level}");
+        }
+        seen += before.0 + before.1;
+        let layer = chord_layer(&l.points, &l.tets);
+        assert_eq!(all_boundary_counts(layer.points.len(), &layer.tets), (0, 0), "level {level}");
+    }
+    for _ in 0..8 {
+        let near: Vec<u32> = f
+            .leaves()
+            .into_iter()
+            .filter(|&e| f.vertices(e).iter().any(|&v| norm(sub(f.node_coords(v), [1.0, 0.0, 0.3])) < 0.3))
+            .collect();
+        f.refine(&near).unwrap();
+        let l = f.leaf_mesh();
+        let before = all_boundary_counts(l.points.len(), &l.tets);
+        seen += before.0 + before.1;
+        let layer = chord_layer(&l.points, &l.tets);
+        assert_eq!(all_boundary_counts(layer.points.len(), &layer.tets), (0, 0));
+    }
+    // Observed: Kossaczky bisection of the Kuhn cube never makes them (the layer is a guard).
+    assert_eq!(seen, 0);
+}
+
