@@ -16,6 +16,10 @@ pub enum MeccanoError {
     #[error("vertex {vertex} has a non-finite coordinate ({x}, {y}, {z})")]
     NonFiniteCoordinate { vertex: usize, x: f64, y: f64, z: f64 },
 
+    /// A file that cannot be parsed as the format it claims to be (`line` is 1-based).
+    #[error("{path}: line {line}: {message}")]
+    Parse { path: String, line: usize, message: String },
+
     /// Input that is well-formed but cannot be used for the requested operation.
     #[error("{0}")]
     InvalidInput(String),

@@ -5,6 +5,8 @@
 //! One module per stage of the pipeline:
 //!
 //! - [`geometry`]: exact predicates and the paper's quality metrics (q1, q2, q3).
+//! - [`surface`]: surface intake: reading, cleaning, validation, topology, self-intersections,
+//!   hole filling; turns a triangle soup into a closed, oriented [`surface::SurfaceMesh`].
 //! - [`error`]: the typed errors every stage returns instead of panicking.
 //!
 //! Indices are `u32` in storage, coordinates `f64`; every tetrahedron we output is positively
@@ -12,5 +14,6 @@
 
 pub mod error;
 pub mod geometry;
+pub mod surface;
 
 pub use error::{MeccanoError, Result};
