@@ -4,6 +4,9 @@ The public API works on numpy arrays; files go through :mod:`meccano.io` (meshio
 """
 from ._core import MeccanoError
 from .quality import quality_report, tet_quality
+from .surface import (Surface, SurfaceError, SurfaceReadError, check_surface, read_surface,
+                      write_surface)
 
 __all__ = ["MeccanoError", "quality_report", "tet_quality"]
+__all__ += ["Surface", "SurfaceError", "SurfaceReadError", "check_surface", "read_surface", "write_surface"]
 __version__ = "0.1.0"

@@ -4,7 +4,7 @@
 
 use super::report::Cleaning;
 use crate::geometry::{sub, dot, Point3};
-use std::collections::HashMap;
+use rayon::prelude::*;
 
 /// The cleaned surface and the way back to the input numbering.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,25 +37,28 @@ pub fn clean(v: &[Point3], f: &[[u32; 3]], relative_tolerance: f64) -> Cleaned {
     let rep = merge_classes(v, &ids, merge_distance);
     let merged_vertices = ids.iter().filter(|&&i| rep[i as usize] != i).count();
 
-    // Faces on representatives; drop collapsed ones, then repeats of the same vertex set.
-    let mut collapsed_faces = 0;
-    let mut seen: HashMap<[u32; 3], ()> = HashMap::with_capacity(f.len());
-    let mut kept: Vec<(u32, [u32; 3])> = Vec::with_capacity(f.len());
-    let mut duplicate_faces = 0;
-    for (i, t) in f.iter().enumerate() {
-        let t = t.map(|k| rep[k as usize]);
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            collapsed_faces += 1;
-            continue;
+    // Faces on representatives; drop collapsed ones, then repeats of the same vertex set
+    // (sorting the sorted triples keeps the first occurrence of each).
+    let mapped: Vec<[u32; 3]> = f.iter().map(|t| t.map(|k| rep[k as usize])).collect();
+    let collapsed = |t: &[u32; 3]| t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
+    let collapsed_faces = mapped.iter().filter(|t| collapsed(t)).count();
+    let mut keyed: Vec<([u32; 3], u32)> = (0..f.len() as u32)
+        .filter(|&i| !collapsed(&mapped[i as usize]))
+        .map(|i| {
+            let mut key = mapped[i as usize];
+            key.sort_unstable();
+            (key, i)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    let mut keep = vec![false; f.len()];
+    for w in 0..keyed.len() {
+        if w == 0 || keyed[w].0 != keyed[w - 1].0 {
+            keep[keyed[w].1 as usize] = true;
         }
-        let mut key = t;
-        key.sort_unstable();
-        if seen.insert(key, ()).is_some() {
-            duplicate_faces += 1;
-            continue;
-        }
-        kept.push((i as u32, t));
     }
+    let duplicate_faces = f.len() - collapsed_faces - keep.iter().filter(|&&k| k).count();
+    let kept: Vec<(u32, [u32; 3])> = (0..f.len()).filter(|&i| keep[i]).map(|i| (i as u32, mapped[i])).collect();
 
     // Compact: vertices still referenced, in input order.
     let mut new_index = vec![u32::MAX; v.len()];

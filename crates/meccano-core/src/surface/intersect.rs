@@ -9,47 +9,144 @@ use crate::geometry::predicates::{orient2d, orient3d};
 use crate::geometry::Point3;
 use rayon::prelude::*;
 use rstar::primitives::{GeomWithData, Rectangle};
-use rstar::{RTree, RTreeObject, AABB};
+use rstar::{RTree, AABB};
 use std::cmp::Ordering::{self, Equal, Greater, Less};
 
 /// Pairs (i, j), i < j, of faces of F (#F by 3 over V) that intersect other than in shared
 /// vertices or a shared edge. Faces with `skip[i]` (e.g. degenerate ones) are left out.
 /// Output: sorted pairs.
 pub fn self_intersections(v: &[Point3], f: &[[u32; 3]], skip: &[bool]) -> Vec<[u32; 2]> {
-    let boxes: Vec<GeomWithData<Rectangle<[f64; 3]>, u32>> = (0..f.len())
+    let boxes: Vec<(u32, Point3, Point3)> = (0..f.len())
         .filter(|&i| !skip[i])
         .map(|i| {
             let [a, b, c] = f[i].map(|k| v[k as usize]);
             let lo = [0, 1, 2].map(|k| a[k].min(b[k]).min(c[k]));
             let hi = [0, 1, 2].map(|k| a[k].max(b[k]).max(c[k]));
-            GeomWithData::new(Rectangle::from_corners(lo, hi), i as u32)
+            (i as u32, lo, hi)
         })
         .collect();
-    let tree = RTree::bulk_load(boxes.clone());
-    let mut pairs: Vec<[u32; 2]> = boxes
-        .par_iter()
-        .flat_map_iter(|bi| {
-            let i = bi.data;
-            let env: AABB<[f64; 3]> = bi.geom().envelope();
-            tree.locate_in_envelope_intersecting(env)
-                .filter(move |bj| bj.data > i)
-                .filter(move |bj| triangles_intersect(v, f[i as usize], f[bj.data as usize]))
-                .map(move |bj| [i, bj.data])
-                .collect::<Vec<_>>()
-        })
+    let candidates = overlapping_boxes(&boxes);
+    let mut pairs: Vec<[u32; 2]> = candidates
+        .into_par_iter()
+        .filter(|&[i, j]| triangles_intersect(v, f[i as usize], f[j as usize]))
         .collect();
     pairs.sort_unstable();
+    pairs
+}
+
+/// Cells a box may span before it is searched with an R-tree instead of the grid.
+const MAX_CELLS_PER_BOX: i64 = 64;
+
+/// All pairs [i, j], i < j, of boxes (id, lo, hi) that overlap (closed boxes).
+/// Broad phase: boxes are hashed into a uniform grid whose cell is the mean box extent, and a pair
+/// is taken only in the cell holding the lowest corner of the two boxes' intersection, so each
+/// pair is found once. Boxes spanning many cells (rare) are looked up in an R-tree of all boxes.
+fn overlapping_boxes(boxes: &[(u32, Point3, Point3)]) -> Vec<[u32; 2]> {
+    if boxes.len() < 2 {
+        return vec![];
+    }
+    let overlap = |a: &(u32, Point3, Point3), b: &(u32, Point3, Point3)| (0..3).all(|k| a.1[k] <= b.2[k] && b.1[k] <= a.2[k]);
+    let lo = [0, 1, 2].map(|k| boxes.iter().map(|b| b.1[k]).fold(f64::INFINITY, f64::min));
+    let mean_extent = boxes.iter().map(|b| (0..3).map(|k| b.2[k] - b.1[k]).fold(0.0, f64::max)).sum::<f64>() / boxes.len() as f64;
+    let h = if mean_extent > 0.0 && mean_extent.is_finite() { mean_extent } else { 1.0 };
+    // Cell coordinates clamped to 21 bits each so a cell is one u64; clamping (like the
+    // saturating cast) only merges far cells, which stays correct, just slower.
+    const MAXC: i64 = (1 << 21) - 1;
+    const MASK: u64 = (1 << 21) - 1;
+    let coord = |x: f64, k: usize| (((x - lo[k]) / h).floor() as i64).clamp(0, MAXC);
+    let pack = |c: [i64; 3]| ((c[0] as u64) << 42) | ((c[1] as u64) << 21) | c[2] as u64;
+    let mut entries: Vec<(u64, u32)> = Vec::with_capacity(4 * boxes.len());
+    let mut large: Vec<u32> = Vec::new();
+    // Lowest cell of each box: the owner cell of a pair is the per-axis max of the two (the cell
+    // of the lowest corner of their intersection, as `coord` is monotone).
+    let mut low_cell = vec![[0i64; 3]; boxes.len()];
+    for (w, b) in boxes.iter().enumerate() {
+        let c0 = [0, 1, 2].map(|k| coord(b.1[k], k));
+        let c1 = [0, 1, 2].map(|k| coord(b.2[k], k));
+        low_cell[w] = c0;
+        if (c1[0] - c0[0] + 1) * (c1[1] - c0[1] + 1) * (c1[2] - c0[2] + 1) > MAX_CELLS_PER_BOX {
+            large.push(w as u32);
+            continue;
+        }
+        for x in c0[0]..=c1[0] {
+            for y in c0[1]..=c1[1] {
+                for z in c0[2]..=c1[2] {
+                    entries.push((pack([x, y, z]), w as u32));
+                }
+            }
+        }
+    }
+    entries.par_sort_unstable();
+    // Runs of equal cells, then the pairs of each cell in parallel.
+    let mut runs = Vec::new();
+    let mut s = 0;
+    for e in 1..=entries.len() {
+        if e == entries.len() || entries[e].0 != entries[s].0 {
+            if e - s > 1 {
+                runs.push((s, e));
+            }
+            s = e;
+        }
+    }
+    let mut pairs: Vec<[u32; 2]> = runs
+        .par_iter()
+        .flat_map_iter(|&(s, e)| {
+            let here = entries[s].0;
+            // This cell's boxes side by side: the pair loop then stays in cache.
+            let local: Vec<(&(u32, Point3, Point3), u64)> = entries[s..e]
+                .iter()
+                .map(|&(_, w)| (&boxes[w as usize], pack(low_cell[w as usize])))
+                .collect();
+            let mut out = Vec::new();
+            for a in 0..local.len() {
+                let (ba, ca) = local[a];
+                for &(bb, cb) in &local[a + 1..] {
+                    // Per-axis max of the packed lowest cells (each axis has its own 21 bits).
+                    let owner = [42, 21, 0].iter().fold(0u64, |acc, &sh| acc | ((ca >> sh) & MASK).max((cb >> sh) & MASK) << sh);
+                    if owner == here && overlap(ba, bb) {
+                        out.push(if ba.0 < bb.0 { [ba.0, bb.0] } else { [bb.0, ba.0] });
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    if !large.is_empty() {
+        let tree = RTree::bulk_load(
+            boxes.iter().enumerate().map(|(w, b)| GeomWithData::new(Rectangle::from_corners(b.1, b.2), w as u32)).collect(),
+        );
+        let is_large: std::collections::HashSet<u32> = large.iter().copied().collect();
+        for &w in &large {
+            let b = &boxes[w as usize];
+            for other in tree.locate_in_envelope_intersecting(AABB::from_corners(b.1, b.2)) {
+                let o = other.data;
+                // Large-small pairs come only from here; large-large pairs once.
+                if o != w && (!is_large.contains(&o) || o > w) {
+                    let (i, j) = (b.0, boxes[o as usize].0);
+                    pairs.push(if i < j { [i, j] } else { [j, i] });
+                }
+            }
+        }
+    }
     pairs
 }
 
 /// Whether triangles t and u (vertex indices into V, both non-degenerate, not identical)
 /// intersect other than in their shared vertices / shared edge.
 pub fn triangles_intersect(v: &[Point3], t: [u32; 3], u: [u32; 3]) -> bool {
-    let shared: Vec<(usize, usize)> =
-        (0..3).flat_map(|i| (0..3).filter(move |&j| t[i] == u[j]).map(move |j| (i, j))).collect();
+    let mut shared = [(0usize, 0usize); 3];
+    let mut n_shared = 0;
+    for i in 0..3 {
+        for j in 0..3 {
+            if t[i] == u[j] {
+                shared[n_shared] = (i, j);
+                n_shared += 1;
+            }
+        }
+    }
     let p = t.map(|k| v[k as usize]);
     let q = u.map(|k| v[k as usize]);
-    match shared.len() {
+    match n_shared {
         0 => tri_tri(p, q),
         1 => {
             // Apart from the shared vertex s, the triangles meet iff the edge opposite s in one
@@ -57,6 +154,15 @@ pub fn triangles_intersect(v: &[Point3], t: [u32; 3], u: [u32; 3]) -> bool {
             let (i, j) = shared[0];
             let (b, c) = (p[(i + 1) % 3], p[(i + 2) % 3]);
             let (d, e) = (q[(j + 1) % 3], q[(j + 2) % 3]);
+            // If one triangle's far corners lie strictly on one side of the other's plane, that
+            // plane meets it only at s: the common case, settled with two predicates.
+            let strictly_one_side = |x: Point3, y: Point3, t: [Point3; 3]| {
+                let (sx, sy) = (orient3d(t[0], t[1], t[2], x), orient3d(t[0], t[1], t[2], y));
+                sx == sy && sx != Equal
+            };
+            if strictly_one_side(b, c, q) || strictly_one_side(d, e, p) {
+                return false;
+            }
             seg_tri(b, c, q) || seg_tri(d, e, p)
         }
         2 => {
@@ -159,6 +265,30 @@ mod tests {
     fn pair(t: [Point3; 3], u: [Point3; 3]) -> bool {
         let v: Vec<Point3> = t.iter().chain(u.iter()).copied().collect();
         triangles_intersect(&v, [0, 1, 2], [3, 4, 5])
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        // The grid (with its R-tree fallback for big boxes) finds exactly the overlapping pairs.
+        #[test]
+        fn broad_phase_equals_all_pairs(raw in proptest::collection::vec((0.0f64..10.0, 0.0f64..10.0, 0.0f64..10.0, 0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0), 2..80),
+                                        big in proptest::collection::vec(0usize..80, 0..4)) {
+            let mut boxes: Vec<(u32, Point3, Point3)> = raw.iter().enumerate()
+                .map(|(i, &(x, y, z, a, b, c))| (i as u32 * 3, [x, y, z], [x + a, y + b, z + c])).collect();
+            for &i in &big {
+                if i < boxes.len() { boxes[i].2 = [boxes[i].1[0] + 8.0, boxes[i].1[1] + 8.0, boxes[i].1[2] + 8.0]; }
+            }
+            let mut got = overlapping_boxes(&boxes);
+            got.sort_unstable();
+            let mut want = Vec::new();
+            for a in 0..boxes.len() {
+                for b in a + 1..boxes.len() {
+                    let (p, q) = (&boxes[a], &boxes[b]);
+                    if (0..3).all(|k| p.1[k] <= q.2[k] && q.1[k] <= p.2[k]) { want.push([p.0, q.0]); }
+                }
+            }
+            proptest::prop_assert_eq!(got, want);
+        }
     }
 
     #[test]

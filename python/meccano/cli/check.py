@@ -1,0 +1,45 @@
+"""``meccano check SURFACE``: is this surface usable by the meccano method, and if not, why not.
+
+Exit status: 0 for a valid closed genus-0 surface (after merging coincident vertices and, with
+``--fill-holes``, after filling), 1 when the surface has defects, 2 when it cannot be read.
+The input is never modified; ``-o`` is written atomically and only for a valid result.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+from ..surface import DEFAULT_MERGE_TOLERANCE, format_report, read_surface, write_surface
+
+
+def add_parser(sub):
+    p = sub.add_parser("check", help="check a surface (holes, non-manifold parts, genus, self-intersections)")
+    p.add_argument("surface", help="surface file: .obj, .stl (ascii or binary), .ply, .off, .vtk, .vtu")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--fill-holes", action="store_true", help="close every hole with a refined, faired patch")
+    p.add_argument("-o", "--output", help="write the cleaned (and filled) surface here if it is valid")
+    p.add_argument("--merge-tolerance", type=float, default=DEFAULT_MERGE_TOLERANCE, metavar="R",
+                   help="merge vertices closer than R times the bounding-box diagonal (default %(default)g)")
+    p.add_argument("--no-self-intersections", action="store_true", help="skip the self-intersection test")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    surf = read_surface(args.surface, merge_tolerance=args.merge_tolerance, fill_holes=args.fill_holes,
+                        self_intersections=not args.no_self_intersections, strict=False)
+    written = None
+    if args.output:
+        if surf.valid:
+            write_surface(args.output, surf)
+            written = args.output
+        else:
+            print(f"meccano check: {args.output} not written: the surface has defects", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"file": str(args.surface), "output": written, **surf.report}))
+    else:
+        print(format_report(surf.report, title=str(args.surface)))
+        if surf.quads_split:
+            print(f"  ({surf.quads_split} quads were split into triangles)")
+        if written:
+            print(f"wrote {written}")
+    return 0 if surf.valid else 1
