@@ -209,13 +209,23 @@ def read_surface_arrays(path):
 
 
 def _read_with_meshio(path: Path):
+    import warnings
+
     import meshio
 
+    # The format's own reader, not meshio.read: on a ReadError meshio.read prints and calls
+    # sys.exit(1) (meshio 5.3), which no caller can handle as an error.
+    reader = {".stl": meshio.stl.read, ".ply": meshio.ply.read, ".off": meshio.off.read,
+              ".vtk": meshio.vtk.read, ".vtu": meshio.vtu.read}[path.suffix.lower()]
     try:
-        m = meshio.read(path)
-        pts = np.asarray(m.points, dtype=np.float64)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            m = reader(str(path))
+            pts = np.asarray(m.points, dtype=np.float64)
     except Exception as e:  # meshio raises many types on bad files; the user needs file and reason
-        raise SurfaceReadError(f"{path}: cannot read as a surface ({type(e).__name__}: {e})") from None
+        reason = str(e) or type(e).__name__
+        raise SurfaceReadError(f"{path}: cannot read as a {path.suffix.lower()[1:].upper()} surface "
+                               f"({type(e).__name__}: {reason})") from None
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
         raise SurfaceReadError(f"{path}: points must be N by 3, got shape {pts.shape}")
     if pts.shape[1] == 2:
