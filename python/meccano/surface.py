@@ -231,8 +231,19 @@ def _read_with_meshio(path: Path):
     if pts.shape[1] == 2:
         pts = np.hstack([pts, np.zeros((len(pts), 1))])
     pts = np.ascontiguousarray(pts)
+    try:
+        tris, quads = _triangles_of(path, pts, m.cells)
+    except (ValueError, TypeError, IndexError) as e:  # malformed cell arrays from a damaged file
+        raise SurfaceReadError(f"{path}: malformed cells ({type(e).__name__}: {e})") from None
+    f = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    return pts, np.ascontiguousarray(f), quads
+
+
+def _triangles_of(path, pts, cells):
+    """Triangles of meshio cell blocks: quads split, points and wire edges ignored, anything else
+    rejected. Returns (list of #T by 3 int64 arrays, number of quads)."""
     tris, quads = [], 0
-    for c in m.cells:
+    for c in cells:
         data = np.asarray(c.data)
         if c.type == "triangle":
             tris.append(data.astype(np.int64).reshape(-1, 3))
@@ -252,8 +263,7 @@ def _read_with_meshio(path: Path):
         else:
             raise SurfaceReadError(f"{path}: contains {c.type} cells; a surface of triangles is expected "
                                    "(for a volume mesh, extract its boundary first)")
-    f = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
-    return pts, np.ascontiguousarray(f), quads
+    return tris, quads
 
 
 def write_surface(path, surface: Surface) -> None:
