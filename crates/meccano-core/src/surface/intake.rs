@@ -420,4 +420,53 @@ mod tests {
         let d = r.defects.iter().find(|d| d.kind == DefectKind::SelfIntersection).unwrap();
         assert!(d.faces[0] < 8 && d.faces[1] >= 8);
     }
+
+    #[test]
+    fn non_manifold_edge_and_non_orientable_are_reported_and_block_hole_filling() {
+        let (mut v, mut f) = octahedron();
+        v.push([0.5, 0.5, 2.0]);
+        f.push([0, 2, 6]); // a fin on edge (0, 2)
+        let fi: Vec<[i64; 3]> = f.iter().map(|t| t.map(|k| k as i64)).collect();
+        let opts = IntakeOptions { fill_holes: true, ..IntakeOptions::default() };
+        let r = intake(&v, &fi, &opts).report;
+        let d = r.defects.iter().find(|d| d.kind == DefectKind::NonManifoldEdge).unwrap();
+        assert_eq!((d.vertices.clone(), d.faces.len()), (vec![0, 2], 3));
+        assert_eq!(r.count(DefectKind::RepairFailed), 1);
+        assert_eq!(r.genus, None);
+
+        // A Moebius strip: non-orientable, one boundary, genus undefined.
+        let n = 8;
+        let mut v = Vec::new();
+        for i in 0..n {
+            let t = i as f64 / n as f64 * std::f64::consts::TAU;
+            for s in [-0.3, 0.3] {
+                let (c, w) = ((t / 2.0).cos(), (t / 2.0).sin());
+                v.push([(1.0 + s * c) * t.cos(), (1.0 + s * c) * t.sin(), s * w]);
+            }
+        }
+        let mut f = Vec::new();
+        for i in 0..n {
+            let (a, b) = (2 * i as u32, 2 * i as u32 + 1);
+            let (c, d) = if i + 1 < n { (a + 2, b + 2) } else { (1, 0) };
+            f.push([a, c, b]);
+            f.push([b, c, d]);
+        }
+        let r = run(&v, &f).report;
+        assert!(!r.orientable);
+        assert_eq!(r.count(DefectKind::NonOrientable), 1);
+        assert_eq!(r.boundary_edges, 2 * n);
+        assert_eq!(r.genus, None);
+    }
+
+    #[test]
+    fn filled_surface_reports_refer_to_the_output_numbering() {
+        let (v, f) = octahedron();
+        let fi: Vec<[i64; 3]> = f[1..].iter().map(|t| t.map(|k| k as i64)).collect();
+        let out = intake(&v, &fi, &IntakeOptions { fill_holes: true, ..IntakeOptions::default() });
+        assert!(out.report.is_valid(), "{:?}", out.report.defects);
+        assert_eq!(out.report.indices, IndexSpace::Output);
+        assert_eq!(out.surface.f.len(), 8);
+        assert_eq!(out.input_vertex, vec![0, 1, 2, 3, 4, 5]);
+    }
+
 }

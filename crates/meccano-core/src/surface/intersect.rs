@@ -150,7 +150,10 @@ pub fn triangles_intersect(v: &[Point3], t: [u32; 3], u: [u32; 3]) -> bool {
         0 => tri_tri(p, q),
         1 => {
             // Apart from the shared vertex s, the triangles meet iff the edge opposite s in one
-            // meets the other triangle (see the module notes in NOTES-surface.md).
+            // meets the other triangle: their intersection is convex and contains s, so if it is
+            // more than s it has another corner y, which is a corner of one triangle inside the
+            // other or a crossing of two edges; two edges through s cross only at s unless they
+            // are collinear (then one holds a far corner of the other), so y lies on bc or de.
             let (i, j) = shared[0];
             let (b, c) = (p[(i + 1) % 3], p[(i + 2) % 3]);
             let (d, e) = (q[(j + 1) % 3], q[(j + 2) % 3]);
