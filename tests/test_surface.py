@@ -182,6 +182,17 @@ def test_obj_quads_are_split_and_polygons_rejected(tmp_path):
         read_surface(p)
 
 
+def test_off_quads_comments_and_spacing_are_read_and_polygons_rejected(tmp_path):
+    p = tmp_path / "cube.off"
+    p.write_text("OFF\n# a unit cube of quads\n8  6  12\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n"
+                 "1 1 1\n0 1 1\n4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n")
+    surf = read_surface(p)
+    assert surf.valid and surf.quads_split == 6 and abs(surf.report["signed_volume"] - 1) < 1e-12
+    p.write_text("OFF\n5 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 2 0\n5 0 1 2 4 3\n")
+    with pytest.raises(SurfaceReadError, match="line 8.*more than 4 corners"):
+        read_surface(p)
+
+
 def test_ply_quads_are_split_and_polygons_rejected(tmp_path):
     head = ("ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
             "property float z\nelement face {n}\nproperty list uchar int vertex_indices\nend_header\n"

@@ -200,9 +200,11 @@ def read_surface_arrays(path):
     if suffix not in SURFACE_SUFFIXES:
         raise SurfaceReadError(f"{path}: unknown surface format {suffix!r} (expected one of "
                                f"{', '.join(SURFACE_SUFFIXES)})")
-    if suffix == ".obj":
+    if suffix in (".obj", ".off"):
+        # Our own readers: meshio's lose OBJ numbering on UV seams and read triangle-only OFF.
+        read = _core.read_obj if suffix == ".obj" else _core.read_off
         try:
-            return _core.read_obj(str(path))
+            return read(str(path))
         except MeccanoError as e:
             raise SurfaceReadError(str(e)) from None
     return _read_with_meshio(path)
@@ -215,8 +217,8 @@ def _read_with_meshio(path: Path):
 
     # The format's own reader, not meshio.read: on a ReadError meshio.read prints and calls
     # sys.exit(1) (meshio 5.3), which no caller can handle as an error.
-    reader = {".stl": meshio.stl.read, ".ply": meshio.ply.read, ".off": meshio.off.read,
-              ".vtk": meshio.vtk.read, ".vtu": meshio.vtu.read}[path.suffix.lower()]
+    reader = {".stl": meshio.stl.read, ".ply": meshio.ply.read, ".vtk": meshio.vtk.read,
+              ".vtu": meshio.vtu.read}[path.suffix.lower()]
     try:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")

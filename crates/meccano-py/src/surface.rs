@@ -1,19 +1,20 @@
 //! Bindings of `meccano_core::surface`: OBJ reading, quad splitting and the intake pipeline.
 
-use crate::convert::{core_err, indices, points};
+use crate::convert::{core_err, flat, indices, points};
 use crate::MeccanoError;
 use meccano_core::geometry::Point3;
 use meccano_core::surface::intake::{intake as run_intake, IntakeOptions};
 use meccano_core::surface::polygons::split_quads as split;
-use meccano_core::surface::read_obj::read_obj as read;
+use meccano_core::surface::read_obj::read_obj as read_obj_file;
+use meccano_core::surface::read_off::read_off as read_off_file;
+use meccano_core::surface::RawSurface;
 use meccano_core::surface::report::{IndexSpace, SurfaceReport};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 fn points_array<'py>(py: Python<'py>, v: &[Point3]) -> Bound<'py, PyArray2<f64>> {
-    let flat: Vec<f64> = v.iter().flatten().copied().collect();
-    numpy::ndarray::Array2::from_shape_vec((v.len(), 3), flat).expect("n by 3").into_pyarray(py)
+    numpy::ndarray::Array2::from_shape_vec((v.len(), 3), flat(v)).expect("n by 3").into_pyarray(py)
 }
 
 fn faces_array<'py>(py: Python<'py>, f: &[[u32; 3]]) -> Bound<'py, PyArray2<i64>> {
@@ -21,12 +22,25 @@ fn faces_array<'py>(py: Python<'py>, f: &[[u32; 3]]) -> Bound<'py, PyArray2<i64>
     numpy::ndarray::Array2::from_shape_vec((f.len(), 3), flat).expect("n by 3").into_pyarray(py)
 }
 
+type RawArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>, usize);
+
+fn raw_arrays<'py>(py: Python<'py>, s: &RawSurface) -> RawArrays<'py> {
+    (points_array(py, &s.v), faces_array(py, &s.f), s.quads_split)
+}
+
 /// Reads the `v` and `f` records of an OBJ file: (V #V by 3 float64, F #F by 3 int64, number of
 /// quads split). Raises MeccanoError naming the line of a malformed record.
 #[pyfunction]
-fn read_obj<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>, usize)> {
-    let s = py.detach(|| read(&path)).map_err(core_err)?;
-    Ok((points_array(py, &s.v), faces_array(py, &s.f), s.quads_split))
+fn read_obj<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<RawArrays<'py>> {
+    let s = py.detach(|| read_obj_file(&path)).map_err(core_err)?;
+    Ok(raw_arrays(py, &s))
+}
+
+/// Reads an ASCII OFF file; same outputs and errors as `read_obj`.
+#[pyfunction]
+fn read_off<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<RawArrays<'py>> {
+    let s = py.detach(|| read_off_file(&path)).map_err(core_err)?;
+    Ok(raw_arrays(py, &s))
 }
 
 /// Splits quads (#Q by 4) into triangles (#2Q by 3) along their flatter diagonal.
@@ -131,6 +145,7 @@ fn intake<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_obj, m)?)?;
+    m.add_function(wrap_pyfunction!(read_off, m)?)?;
     m.add_function(wrap_pyfunction!(split_quads, m)?)?;
     m.add_function(wrap_pyfunction!(intake, m)?)?;
     Ok(())

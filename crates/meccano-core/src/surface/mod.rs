@@ -7,7 +7,8 @@
 //! [`topology`] (edges, non-manifold edges/vertices, boundary loops, components, orientation,
 //! Euler characteristic, genus) -> [`intersect`] (self-intersecting triangle pairs) ->
 //! optionally [`fill_holes`] and the same checks again on the closed surface.
-//! Reading: [`read_obj`] (Wavefront OBJ); [`polygons`] splits quads into triangles.
+//! Reading: [`read_obj`] (Wavefront OBJ), [`read_off`] (OFF); [`polygons`] splits quads into
+//! triangles.
 
 pub mod clean;
 pub mod fill_holes;
@@ -15,6 +16,7 @@ pub mod intake;
 pub mod intersect;
 pub mod polygons;
 pub mod read_obj;
+pub mod read_off;
 pub mod report;
 pub mod topology;
 pub mod validate;
@@ -23,6 +25,16 @@ use crate::geometry::Point3;
 
 pub use intake::{intake, IntakeOptions, Intake};
 pub use report::{Defect, DefectKind, SurfaceReport};
+
+/// A surface as read from a file: V #V by 3 in file order, F #F by 3 (0-based; triangles first,
+/// then quads split in two).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RawSurface {
+    pub v: Vec<Point3>,
+    pub f: Vec<[u32; 3]>,
+    /// Number of quads that were split into two triangles.
+    pub quads_split: usize,
+}
 
 /// A triangulated surface: V #V by 3 coordinates, F #F by 3 vertex indices into V.
 /// After [`intake`] with no defects: closed, manifold, one component, genus known, and every
@@ -71,4 +83,28 @@ pub fn signed_volume(v: &[Point3], f: &[[u32; 3]]) -> f64 {
         })
         .sum::<f64>()
         / 6.0
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::RawSurface;
+    use crate::error::{MeccanoError, Result};
+
+    proptest::proptest! {
+        #[test]
+        fn readers_never_panic_on_arbitrary_bytes(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)) {
+            let _ = super::read_obj::parse_obj(&bytes, "fuzz.obj");
+            let _ = super::read_off::parse_off(&bytes, "fuzz.off");
+        }
+    }
+
+    /// Each text must fail to parse with a `Parse` error naming the given line.
+    pub fn assert_errors_name_lines(parse: fn(&[u8], &str) -> Result<RawSurface>, cases: &[(&[u8], usize)]) {
+        for &(text, line) in cases {
+            match parse(text, "bad") {
+                Err(MeccanoError::Parse { line: l, .. }) => assert_eq!(l, line, "{:?}", String::from_utf8_lossy(text)),
+                other => panic!("{other:?} for {:?}", String::from_utf8_lossy(text)),
+            }
+        }
+    }
 }

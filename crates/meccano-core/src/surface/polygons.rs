@@ -4,6 +4,10 @@
 
 use crate::geometry::{cross, dot, norm, sub, Point3};
 
+/// What the readers say about a face with more than four corners.
+pub const POLYGON_MESSAGE: &str =
+    "face has more than 4 corners; only triangles and quads are accepted (triangulate the polygons first)";
+
 /// Splits each quad (a, b, c, d) of Q (#Q by 4, indices into V) into two triangles with the
 /// quad's orientation. Output: #2Q by 3, triangles 2q and 2q+1 come from quad q.
 /// The diagonal is the one whose two triangle normals agree best (ties: the shorter diagonal),

@@ -6,25 +6,18 @@
 //! e.g. spot.obj, on which meshio 5.3 fails). Every malformed record is a typed error naming the
 //! line; nothing here panics on any byte sequence.
 
-use super::polygons::split_quads;
+use super::polygons::{split_quads, POLYGON_MESSAGE};
+use super::RawSurface;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::Point3;
 
-/// What was read: V #V by 3 in file order, F #F by 3 (0-based; quads split in two).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct ObjSurface {
-    pub v: Vec<Point3>,
-    pub f: Vec<[u32; 3]>,
-    /// Number of quads that were split into two triangles.
-    pub quads_split: usize,
-}
 
 /// Parses OBJ text. `path` is only used in error messages.
 /// Faces: `f i j k [l]` with each corner `i`, `i/t`, `i//n` or `i/t/n`; negative indices count
 /// back from the last vertex read. Faces with more than four corners are rejected (name the line):
 /// triangulate them in a modeller. Free-form geometry (`curv`, `surf`) is rejected, other records
 /// (`vt`, `vn`, `g`, `o`, `s`, `usemtl`, `mtllib`, `l`, `p`) are ignored.
-pub fn parse_obj(bytes: &[u8], path: &str) -> Result<ObjSurface> {
+pub fn parse_obj(bytes: &[u8], path: &str) -> Result<RawSurface> {
     let err = |line: usize, message: String| MeccanoError::Parse { path: path.to_string(), line, message };
     let mut v: Vec<Point3> = Vec::new();
     let mut tris: Vec<[u32; 3]> = Vec::new();
@@ -72,7 +65,7 @@ pub fn parse_obj(bytes: &[u8], path: &str) -> Result<ObjSurface> {
                         max_index = (resolved as u64 + 1, line);
                     }
                     if n == 4 {
-                        return Err(err(line, "face has more than 4 corners; only triangles and quads are accepted (triangulate the polygons first)".into()));
+                        return Err(err(line, POLYGON_MESSAGE.into()));
                     }
                     corners[n] = resolved as u32;
                     n += 1;
@@ -97,11 +90,11 @@ pub fn parse_obj(bytes: &[u8], path: &str) -> Result<ObjSurface> {
         // Keep the file's face order where it matters least: triangles first, then split quads.
         tris.extend(split_quads(&v, &quads));
     }
-    Ok(ObjSurface { v, f: tris, quads_split })
+    Ok(RawSurface { v, f: tris, quads_split })
 }
 
 /// Reads and parses an OBJ file; the file is only read.
-pub fn read_obj(path: &std::path::Path) -> Result<ObjSurface> {
+pub fn read_obj(path: &std::path::Path) -> Result<RawSurface> {
     let bytes = std::fs::read(path)
         .map_err(|e| MeccanoError::InvalidInput(format!("{}: cannot read ({e})", path.display())))?;
     parse_obj(&bytes, &path.display().to_string())
@@ -123,6 +116,7 @@ fn lossy(t: &[u8]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::surface::tests::assert_errors_name_lines;
 
     #[test]
     fn reads_vertices_faces_texture_corners_and_negative_indices() {
@@ -143,7 +137,7 @@ f 1/1 3/2 2/3\nf 1//1 2//1 4//1\nf -4/1/1 -1/2/2 -2/5/5\nf 2 3 4\n";
 
     #[test]
     fn malformed_records_name_their_line() {
-        for (text, line) in [
+        assert_errors_name_lines(parse_obj, &[
             (&b"v 0 0\n"[..], 1),
             (b"v 0 0 0\nv 1 x 0\n", 2),
             (b"v 0 0 0\nf 1 1\n", 2),
@@ -151,12 +145,7 @@ f 1/1 3/2 2/3\nf 1//1 2//1 4//1\nf -4/1/1 -1/2/2 -2/5/5\nf 2 3 4\n";
             (b"v 0 0 0\nf 0 1 1\n", 2),
             (b"v 0 0 0\nf -2 1 1\n", 2),
             (b"f 1 2 a\n", 1),
-        ] {
-            match parse_obj(text, "bad.obj") {
-                Err(MeccanoError::Parse { line: l, .. }) => assert_eq!(l, line, "{:?}", String::from_utf8_lossy(text)),
-                other => panic!("{other:?} for {:?}", String::from_utf8_lossy(text)),
-            }
-        }
+        ]);
     }
 
     #[test]
@@ -166,11 +155,6 @@ f 1/1 3/2 2/3\nf 1//1 2//1 4//1\nf -4/1/1 -1/2/2 -2/5/5\nf 2 3 4\n";
     }
 
     proptest::proptest! {
-        #[test]
-        fn never_panics_on_arbitrary_bytes(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)) {
-            let _ = parse_obj(&bytes, "fuzz.obj");
-        }
-
         #[test]
         fn never_panics_on_obj_like_text(lines in proptest::collection::vec("(v|f|vt|#)( -?[0-9]{1,3}(/[0-9]?)?){0,5}", 0..30)) {
             let _ = parse_obj(lines.join("\n").as_bytes(), "fuzz.obj");
