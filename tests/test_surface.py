@@ -259,6 +259,15 @@ def test_check_exit_codes_and_json(tmp_path):
     assert missing.returncode == 2 and "no such file" in missing.stderr
 
 
+def test_check_json_is_strict_even_with_nan_coordinates(tmp_path):
+    p = tmp_path / "nan.obj"
+    p.write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+    r = run_cli("check", p, "--json")
+    assert r.returncode == 1
+    rep = json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert rep["defects"][0]["kind"] == "non_finite" and rep["defects"][0]["positions"][0][0] is None
+
+
 def test_check_reports_what_the_api_raises():
     """The mesher goes through read_surface, so it must reject with check's own defect text."""
     out = run_cli("check", COW).stdout

@@ -7,6 +7,7 @@ The input is never modified; ``-o`` is written atomically and only for a valid r
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from ..surface import DEFAULT_MERGE_TOLERANCE, format_report, read_surface, write_surface
@@ -24,6 +25,17 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
+def _finite(x):
+    """NaN/Inf (e.g. the positions of non-finite vertices) as null, so the output is strict JSON."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
+
+
 def run(args) -> int:
     surf = read_surface(args.surface, merge_tolerance=args.merge_tolerance, fill_holes=args.fill_holes,
                         self_intersections=not args.no_self_intersections, strict=False)
@@ -35,7 +47,7 @@ def run(args) -> int:
         else:
             print(f"meccano check: {args.output} not written: the surface has defects", file=sys.stderr)
     if args.json:
-        print(json.dumps({"file": str(args.surface), "output": written, **surf.report}))
+        print(json.dumps(_finite({"file": str(args.surface), "output": written, **surf.report}), allow_nan=False))
     else:
         print(format_report(surf.report, title=str(args.surface)))
         if surf.quads_split:
