@@ -151,6 +151,9 @@ pub fn merge_classes(v: &[Point3], ids: &[u32], tol: f64) -> Vec<u32> {
             let d = sub(v[a as usize], v[b as usize]);
             dot(d, d) <= tol2
         };
+        // Cells are sorted and translation keeps lexicographic order, so the neighbour at each
+        // offset is found by a pointer that only moves forward (a merge join, O(cells)).
+        let mut next = [0usize; 13];
         for &(key, s, e) in &cells {
             for a in s..e {
                 for b in a + 1..e {
@@ -159,10 +162,15 @@ pub fn merge_classes(v: &[Point3], ids: &[u32], tol: f64) -> Vec<u32> {
                     }
                 }
             }
-            for off in FORWARD_NEIGHBOURS {
-                let Some(nk) = add_key(key, off) else { continue };
-                let Ok(c) = cells.binary_search_by(|c| c.0.cmp(&nk)) else { continue };
-                let (_, s2, e2) = cells[c];
+            for (o, off) in FORWARD_NEIGHBOURS.iter().enumerate() {
+                let Some(nk) = add_key(key, *off) else { continue };
+                while next[o] < cells.len() && cells[next[o]].0 < nk {
+                    next[o] += 1;
+                }
+                if next[o] == cells.len() || cells[next[o]].0 != nk {
+                    continue;
+                }
+                let (_, s2, e2) = cells[next[o]];
                 for a in s..e {
                     for b in s2..e2 {
                         if close(keyed[a].1, keyed[b].1) {
