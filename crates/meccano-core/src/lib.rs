@@ -4,10 +4,12 @@
 //! the solid and a volume parameterization onto the meccano (a cube, or a polycube) come out.
 //! One module per stage of the pipeline:
 //!
-//! - [`geometry`]: exact predicates and the paper's quality metrics (q1, q2, q3).
+//! - [`geometry`]: exact predicates, the paper's quality metrics (q1, q2, q3), distances.
 //! - [`bisection`]: Kossaczky bisection: polycube macro meshes, refinement, coarsening, the forest.
 //! - [`sus`]: simultaneous untangling and smoothing of tetrahedral meshes.
 //! - [`mesher`]: pipeline stages between the engines (inner-node relocation).
+//! - [`surface`]: surface intake: reading, cleaning, validation, topology, self-intersections,
+//!   hole filling; turns a triangle soup into a closed, oriented [`surface::SurfaceMesh`].
 //! - [`error`]: the typed errors every stage returns instead of panicking.
 //!
 //! Indices are `u32` in storage, coordinates `f64`; every tetrahedron we output is positively
@@ -17,6 +19,7 @@ pub mod bisection;
 pub mod error;
 pub mod geometry;
 pub mod mesher;
+pub mod surface;
 pub mod sus;
 
 pub use error::{MeccanoError, Result};

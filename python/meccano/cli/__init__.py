@@ -6,9 +6,10 @@ import sys
 
 from .._core import MeccanoError
 from . import quality as quality_cmd
+from . import check as check_cmd
 from . import smooth as smooth_cmd
 
-COMMANDS = [quality_cmd, smooth_cmd]
+COMMANDS = [check_cmd, quality_cmd, smooth_cmd]
 
 
 def build_parser() -> argparse.ArgumentParser:
