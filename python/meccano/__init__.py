@@ -7,10 +7,12 @@ from . import io
 from .bisection import Polycube, RefinementForest
 from .quality import quality_report, tet_quality
 from .smooth import smooth
+from .mesh import MeshResult, mesh
 from .surface import Surface, SurfaceError, SurfaceReadError, check_surface, read_surface, write_surface
 
 __all__ = [
     "MeccanoError", "Polycube", "RefinementForest", "Surface", "SurfaceError", "SurfaceReadError",
     "check_surface", "quality_report", "read_surface", "smooth", "tet_quality", "write_surface",
 ]
+__all__ += ["MeshResult", "mesh"]
 __version__ = "0.1.0"

@@ -75,4 +75,7 @@ def write_tet_mesh(path, points, tets, point_data=None, cell_data=None):
     cd = {k: [np.asarray(v)] for k, v in (cell_data or {}).items()}
     mesh = meshio.Mesh(np.asarray(points), [("tetra", np.asarray(tets))], point_data=point_data or {}, cell_data=cd)
     kwargs = {"file_format": "gmsh22", "binary": False} if Path(path).suffix.lower() == ".msh" else {}
+    if kwargs and (point_data or cell_data):
+        # meshio's ASCII gmsh22 writer prints data values as numpy reprs under numpy 2.
+        kwargs["binary"] = True
     atomic_output(path, lambda tmp: meshio.write(tmp, mesh, **kwargs))

@@ -236,3 +236,24 @@ fn kossaczky_meshes_keep_no_all_boundary_element_after_the_layer() {
     assert_eq!(seen, 0);
 }
 
+
+#[test]
+fn ray_cast_map_reproduces_the_analytic_map_on_its_triangulation_vertices() {
+    use meccano_core::mesher::boundary_map::{BoundaryMap, RayCastMap};
+    let e = StarShapedMap::ellipsoid([0.0; 3], [1.5, 1.0, 0.8]);
+    let (v, f) = e.triangulate(8);
+    let r = RayCastMap::new(&v, &f).unwrap();
+    let (o, edge) = r.cube();
+    assert!(norm(o.map(|x| x + 0.5 * edge)) < 1e-9, "centroid of a symmetric surface is its centre");
+    // Grid vertices of the cube surface map onto the triangulation's vertices.
+    let (grid, _) = meccano_core::mesher::boundary_map::cube_surface_grid(8);
+    for (q, x) in grid.iter().zip(&v) {
+        assert!(norm(sub(r.map_point(*q).unwrap(), *x)) < 1e-9);
+    }
+    // A dent through the centroid is refused with a typed error.
+    let mut bad = v.clone();
+    bad[0] = v[0].map(|x| -0.5 * x);
+    assert!(RayCastMap::new(&bad, &f).is_err());
+    let m = mesh_solid(&r, &v, &f, &MeshOptions { tolerance: Tolerance::Relative(2e-6), min_level: 6, ..MeshOptions::default() }, &mut |_, _, _| {}).unwrap();
+    assert_eq!(m.report.quality.inverted, 0);
+}

@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 mod bisection;
 mod convert;
+mod mesh;
 mod quality;
 mod sus;
 mod surface;
@@ -19,5 +20,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     bisection::register(m)?;
     sus::register(m)?;
     surface::register(m)?;
+    mesh::register(m)?;
     Ok(())
 }

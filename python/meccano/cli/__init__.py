@@ -8,8 +8,10 @@ from .._core import MeccanoError
 from . import quality as quality_cmd
 from . import check as check_cmd
 from . import smooth as smooth_cmd
+from . import mesh as mesh_cmd
 
 COMMANDS = [check_cmd, quality_cmd, smooth_cmd]
+COMMANDS.append(mesh_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

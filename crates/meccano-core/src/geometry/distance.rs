@@ -112,6 +112,11 @@ impl TriangleIndex {
         Some(Closest { triangle: t.id, point: q, barycentric: bary, distance: dot(d, d).sqrt() })
     }
 
+    /// Triangle ids in increasing distance from `p` (lazily; for candidate searches).
+    pub fn nearest_ids(&self, p: Point3) -> impl Iterator<Item = u32> + '_ {
+        self.tree.nearest_neighbor_iter(p).map(|t| t.id)
+    }
+
     /// Distance of each point to the surface (parallel, order preserved).
     pub fn distances(&self, points: &[Point3]) -> Vec<f64> {
         points.par_iter().map(|&p| self.closest(p).map_or(f64::INFINITY, |c| c.distance)).collect()

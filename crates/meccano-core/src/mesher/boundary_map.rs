@@ -139,3 +139,101 @@ pub fn cube_surface_grid(n: usize) -> (Vec<Point3>, Vec<[u32; 3]>) {
     }
     (v, f)
 }
+
+/// Pi of a triangle surface that is star-shaped about its volume centroid: the cube point q
+/// goes to where the ray from the centroid through direction (q - centre of the cube) meets
+/// the surface. This is a stand-in for the cube parameterization (issue 4) on surfaces every
+/// triangle of which faces the centroid; [`RayCastMap::new`] refuses the others.
+pub struct RayCastMap {
+    center: Point3,
+    edge: f64,
+    v: Vec<Point3>,
+    f: Vec<[u32; 3]>,
+    /// The triangles projected onto the unit sphere about the centre (candidate search).
+    sphere: crate::geometry::distance::TriangleIndex,
+}
+
+impl RayCastMap {
+    /// Inputs: V #V by 3, F #F by 3 (closed, outward oriented; as surface intake returns them).
+    /// The cube is centred at the volume centroid with the solid's volume (edge = cbrt(vol)).
+    /// Errors: zero volume, or a triangle that does not face the centroid (not star-shaped).
+    pub fn new(v: &[Point3], f: &[[u32; 3]]) -> Result<RayCastMap> {
+        use crate::geometry::{cross, dot, sub};
+        // Volume and centroid from the divergence theorem (tetrahedra on the origin).
+        let (mut vol, mut c) = (0.0, [0.0; 3]);
+        for t in f {
+            let [a, b, d] = t.map(|i| v[i as usize]);
+            let w = dot(a, cross(b, d)) / 6.0;
+            vol += w;
+            for k in 0..3 {
+                c[k] += w * (a[k] + b[k] + d[k]) / 4.0;
+            }
+        }
+        if !(vol > 0.0) {
+            return Err(MeccanoError::InvalidInput(format!("surface encloses volume {vol}; it must be closed and outward oriented")));
+        }
+        let c = c.map(|x| x / vol);
+        let mut sv = Vec::with_capacity(v.len());
+        for (i, p) in v.iter().enumerate() {
+            let d = sub(*p, c);
+            let l = dot(d, d).sqrt();
+            if !(l > 0.0) {
+                return Err(MeccanoError::InvalidInput(format!("surface vertex {i} is at the centroid {c:?}; the surface is not star-shaped about it")));
+            }
+            sv.push(d.map(|x| x / l));
+        }
+        for (i, t) in f.iter().enumerate() {
+            let [a, b, d] = t.map(|k| v[k as usize]);
+            if crate::geometry::predicates::orient3d(c, a, b, d) != std::cmp::Ordering::Greater {
+                return Err(MeccanoError::InvalidInput(format!(
+                    "triangle {i} does not face the volume centroid {c:?}: the surface is not star-shaped about it, so it needs the cube parameterization (issue 4), not the ray-cast map"
+                )));
+            }
+        }
+        let sphere = crate::geometry::distance::TriangleIndex::new(&sv, f);
+        Ok(RayCastMap { center: c, edge: vol.cbrt(), v: v.to_vec(), f: f.to_vec(), sphere })
+    }
+
+    /// Where the ray from the centre in direction d meets triangle t: Some(point) if inside.
+    fn hit(&self, t: u32, d: Point3) -> Option<Point3> {
+        use crate::geometry::{cross, dot, sub};
+        let [a, b, e] = self.f[t as usize].map(|k| self.v[k as usize]);
+        let (ab, ae) = (sub(b, a), sub(e, a));
+        let n = cross(ab, ae);
+        let den = dot(n, d);
+        if !(den > 0.0) {
+            return None;
+        }
+        let s = dot(n, sub(a, self.center)) / den;
+        let x = [0, 1, 2].map(|k| self.center[k] + s * d[k]);
+        // Barycentric coordinates by sub-areas along n (tolerant at shared edges).
+        let tol = -1e-12 * dot(n, n);
+        let w0 = dot(n, cross(sub(b, x), sub(e, x)));
+        let w1 = dot(n, cross(sub(e, x), sub(a, x)));
+        let w2 = dot(n, cross(sub(a, x), sub(b, x)));
+        (w0 >= tol && w1 >= tol && w2 >= tol).then_some(x)
+    }
+}
+
+impl BoundaryMap for RayCastMap {
+    fn map_point(&self, q: Point3) -> Result<Point3> {
+        let dist = off_boundary(q);
+        if dist > 1e-12 {
+            return Err(MeccanoError::InvalidInput(format!("boundary map: point {q:?} is {dist:e} off the cube boundary")));
+        }
+        let d = [q[0] - 0.5, q[1] - 0.5, q[2] - 0.5];
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let d = d.map(|x| x / l);
+        // The hit triangle is among the nearest on the sphere; look further only if needed.
+        self.sphere
+            .nearest_ids(d)
+            .take(256)
+            .find_map(|t| self.hit(t, d))
+            .or_else(|| (0..self.f.len() as u32).find_map(|t| self.hit(t, d)))
+            .ok_or_else(|| MeccanoError::InvalidInput(format!("boundary map: the ray in direction {d:?} misses the surface")))
+    }
+
+    fn cube(&self) -> (Point3, f64) {
+        (self.center.map(|x| x - 0.5 * self.edge), self.edge)
+    }
+}

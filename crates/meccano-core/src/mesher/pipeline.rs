@@ -75,6 +75,9 @@ pub struct MeshOutput {
     /// (output -> input, input -> output), and the input's bounding-box diagonal.
     pub hausdorff: (f64, f64),
     pub diagonal: f64,
+    /// Lower corner and edge of the user's cube (the frame of `parametric`).
+    pub cube_origin: Point3,
+    pub cube_edge: f64,
     pub times: StageTimes,
 }
 
@@ -179,6 +182,8 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         report,
         hausdorff,
         diagonal,
+        cube_origin: origin,
+        cube_edge: edge,
         times,
     })
 }

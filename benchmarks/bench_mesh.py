@@ -1,0 +1,101 @@
+"""Benchmark of `meccano mesh` against TetGen on the same inputs, in the same run.
+
+nefertiti at three tolerances (aimed at the paper's Table 1 sizes, about 200k, 470k and 650k
+tetrahedra) and the Stanford bunny closed by hole filling (about 55k); TetGen (PyPI ``tetgen``,
+``-pq1.2Y``: keep the surface, quality switch on) on the same surfaces. Prints the Table 1
+layout for each and, as the last lines, the figures of the middle nefertiti size:
+meccano_s, tetgen_s, time_ratio (meccano / TetGen), min_q1, mean_q1, inverted, hausdorff_rel.
+
+Targets (printed, not asserted): inverted = 0, min q1 >= 0.3, mean q1 >= 0.78,
+time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at the middle size.
+
+Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R]
+Each meccano run is a fresh process (`meccano mesh --report`), so peak memory is its own.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import meccano
+from meccano.report import format_quality_table
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "data" / "surfaces"
+
+
+def run_meccano(surface, eps_rel, extra=()):
+    with tempfile.TemporaryDirectory() as d:
+        rep = Path(d) / "r.json"
+        cmd = [sys.executable, "-m", "meccano", "mesh", str(surface), "-o", str(Path(d) / "m.vtu"),
+               "--eps-rel", str(eps_rel), "--report", str(rep), "--quiet", *extra]
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if r.returncode != 0:
+            raise SystemExit(f"meccano mesh failed on {surface}: {r.stderr}")
+        return json.loads(rep.read_text()), wall
+
+
+def run_tetgen(surface, fill_holes=False, switches="pq1.2Y"):
+    import tetgen
+
+    surf = meccano.read_surface(surface, fill_holes=fill_holes)
+    t0 = time.perf_counter()
+    nodes, elems = tetgen.TetGen(surf.vertices, surf.faces.astype(np.int32)).tetrahedralize(switches=switches + "Q")[:2]
+    s = time.perf_counter() - t0
+    nodes, elems = np.asarray(nodes, float), np.asarray(elems, np.int64)
+    rep = meccano.quality_report(nodes, elems)
+    if rep["orientation_flipped"]:
+        elems = elems[:, [0, 2, 1, 3]]
+        rep = meccano.quality_report(nodes, elems, auto_orient=False)
+    return rep, s
+
+
+def show(title, rep):
+    print(format_quality_table(rep, title=title))
+    if "times" in rep:
+        print("  stage times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in rep["times"].items()))
+        print(f"  peak memory {rep['peak_memory_bytes'] / rep['tets']:.0f} B/tet, "
+              f"hausdorff {rep['hausdorff_abs']:.4g} ({100 * rep['hausdorff_rel']:.3f}% of the diagonal)")
+    print()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--eps-rel", type=float, nargs=3, default=[8e-8, 3e-8, 2e-8])
+    ap.add_argument("--bunny-eps-rel", type=float, default=2e-7)
+    args = ap.parse_args()
+    print(f"threads: RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, cores {os.cpu_count()}\n")
+    nef = DATA / "nefertiti.obj"
+    results = []
+    for r in args.eps_rel:
+        rep, wall = run_meccano(nef, r)
+        show(f"meccano nefertiti --eps-rel {r:g} ({rep['times']['total']:.2f} s)", rep)
+        results.append((r, rep))
+    tg_rep, tg_s = run_tetgen(nef)
+    show(f"TetGen -pq1.2Y nefertiti ({tg_s:.2f} s)", tg_rep)
+    b_rep, _ = run_meccano(DATA / "stanford-bunny.obj", args.bunny_eps_rel, ["--fill-holes"])
+    show(f"meccano bunny --fill-holes --eps-rel {args.bunny_eps_rel:g} ({b_rep['times']['total']:.2f} s)", b_rep)
+    tb_rep, tb_s = run_tetgen(DATA / "stanford-bunny.obj", fill_holes=True)
+    show(f"TetGen -pq1.2Y bunny ({tb_s:.2f} s)", tb_rep)
+    mid = results[1][1]
+    print(f"meccano_s={mid['times']['total']:.3f}")
+    print(f"tetgen_s={tg_s:.3f}")
+    print(f"time_ratio={mid['times']['total'] / tg_s:.3f}")
+    print(f"min_q1={mid['q1']['min']:.4f}")
+    print(f"mean_q1={mid['q1']['mean']:.4f}")
+    print(f"inverted={mid['inverted']}")
+    print(f"hausdorff_rel={mid['hausdorff_rel']:.5f}")
+
+
+if __name__ == "__main__":
+    main()

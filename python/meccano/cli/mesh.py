@@ -1,0 +1,74 @@
+"""``meccano mesh SURFACE -o OUT``: tetrahedral mesh and volume parameterization of a solid.
+
+Writes the mesh by file ending (.vtu, .msh, .mesh) with the parametric coordinates as point
+data and q1, q2, q3 as cell data; optionally the JSON report and the pictures. Exit status 0 on
+success, 2 for a surface ``meccano check`` rejects or bad options.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+from ..io import atomic_output, write_tet_mesh
+from ..mesh import DEFAULT_EPS_REL, mesh
+from ..report import format_quality_table
+from ..surface import SurfaceError, format_report, read_surface_arrays
+
+
+def add_parser(sub):
+    p = sub.add_parser("mesh", help="mesh the solid bounded by a surface (the meccano method)")
+    p.add_argument("surface", help="closed genus-0 surface: .obj, .stl, .ply, .off, .vtk, .vtu")
+    p.add_argument("-o", "--output", required=True, help="output mesh (.vtu, .msh, .mesh)")
+    tol = p.add_mutually_exclusive_group()
+    tol.add_argument("--eps", type=float, help="absolute tolerance on d(T) (a volume)")
+    tol.add_argument("--eps-rel", type=float,
+                     help=f"tolerance relative to the bounding-box diagonal cubed (default {DEFAULT_EPS_REL:g})")
+    p.add_argument("--report", metavar="REPORT.json", help="write the JSON report here")
+    p.add_argument("--png", metavar="PREFIX", help="write PREFIX_section.png, PREFIX_quality.png, PREFIX_boundary.png")
+    p.add_argument("--fill-holes", action="store_true", help="close the surface's holes first")
+    p.add_argument("--min-level", type=int, default=9, help="uniform bisections before adapting (default 9)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    v, f, _ = read_surface_arrays(args.surface)
+    try:
+        res = mesh(v, f, eps=args.eps, eps_rel=args.eps_rel, fill_holes=args.fill_holes,
+                   min_level=args.min_level, progress=not args.quiet)
+    except SurfaceError as e:
+        print(format_report(e.report, title=str(args.surface)), file=sys.stderr)
+        if e.report.get("genus"):
+            print("meccano mesh: a surface of genus > 0 needs a polycube meccano", file=sys.stderr)
+        print(f"meccano mesh: error: {e}", file=sys.stderr)
+        return 2
+    q = res.quality
+    write_tet_mesh(args.output, res.points, res.tets, point_data={"parametric": res.parametric},
+                   cell_data={"q1": q[:, 0], "q2": q[:, 1], "q3": q[:, 2]})
+    rep = res.report
+    print(format_quality_table(rep, title=f"{args.output}"))
+    t = rep["times"]
+    print("stage times (s): " + ", ".join(f"{k} {x:.2f}" for k, x in t.items()))
+    print(f"surface error: {rep['hausdorff_abs']:.4g} ({100 * rep['hausdorff_rel']:.3f}% of the diagonal); "
+          f"peak memory {rep['peak_memory_bytes'] / 2**20:.0f} MiB")
+    if args.report:
+        atomic_output(args.report, lambda tmp: open(tmp, "w").write(json.dumps(rep, indent=1)))
+    if args.png:
+        from ..plots import boundary_view, cross_section, quality_curves
+
+        faces = _boundary_faces(res.tets)
+        cross_section(f"{args.png}_section.png", res.points, res.tets, q1=q[:, 0], title=f"{args.surface}: cross-section")
+        quality_curves(f"{args.png}_quality.png", {"meccano": q}, title=str(args.surface))
+        boundary_view(f"{args.png}_boundary.png", res.points, faces, title=f"{args.surface}: mesh boundary")
+    return 0
+
+
+def _boundary_faces(tets):
+    """Faces in exactly one tetrahedron, outward (right-hand normals)."""
+    t = np.asarray(tets)
+    f = np.vstack([t[:, [1, 2, 3]], t[:, [0, 3, 2]], t[:, [0, 1, 3]], t[:, [0, 2, 1]]])
+    key = np.sort(f, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return f[cnt[inv.ravel()] == 1]

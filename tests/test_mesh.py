@@ -1,0 +1,210 @@
+"""meccano.mesh and `meccano mesh` end to end on small star-shaped surfaces (the stand-in Pi
+is the ray from the volume centroid) and on the bundled real files for the rejections."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import meccano
+from meccano.surface import GenusError, OpenSurfaceError, SurfaceError
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "surfaces"
+
+
+def star_surface(n=10, axes=(1.4, 1.0, 0.7), bumps=((0.06, (3.0, 0.0, 2.0)),)):
+    """A closed star-shaped triangle surface: a cube-face grid pushed radially onto a bumpy
+    ellipsoid. Returns (V, F) outward oriented."""
+    idx, V, F = {}, [], []
+    for axis in range(3):
+        for side in (0, 1):
+            i, j = (axis + 1) % 3, (axis + 2) % 3
+
+            def vid(a, b):
+                key = [0, 0, 0]
+                key[axis], key[i], key[j] = side * n, a, b
+                key = tuple(key)
+                if key not in idx:
+                    idx[key] = len(V)
+                    V.append(np.array(key, float) / n - 0.5)
+                return idx[key]
+
+            for a in range(n):
+                for b in range(n):
+                    p00, p10, p11, p01 = vid(a, b), vid(a + 1, b), vid(a + 1, b + 1), vid(a, b + 1)
+                    F += [[p00, p10, p11], [p00, p11, p01]] if side else [[p00, p11, p10], [p00, p01, p11]]
+    d = np.array(V)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    r = (1 + sum(a * np.cos(d @ np.array(w)) for a, w in bumps)) / np.linalg.norm(d / np.array(axes), axis=1)
+    return d * r[:, None] + np.array([0.2, -0.1, 0.3]), np.array(F, dtype=np.int64)
+
+
+@pytest.fixture(scope="module")
+def star():
+    v, f = star_surface()
+    return v, f, meccano.mesh(v, f, eps_rel=1e-6, min_level=6)
+
+
+def faces_of(tets):
+    t = np.asarray(tets)
+    return np.vstack([t[:, [1, 2, 3]], t[:, [0, 3, 2]], t[:, [0, 1, 3]], t[:, [0, 2, 1]]])
+
+
+def boundary_faces(tets):
+    f = faces_of(tets)
+    _, inv, cnt = np.unique(np.sort(f, axis=1), axis=0, return_inverse=True, return_counts=True)
+    return f[cnt[inv.ravel()] == 1], cnt
+
+
+def signed_volumes(p, t):
+    a, b, c, d = (p[t[:, k]] for k in range(4))
+    return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6
+
+
+def test_mesh_is_valid_conforming_with_a_closed_boundary_on_the_surface(star):
+    v, f, res = star
+    assert res.report["inverted"] == 0 and res.report["tets"] == len(res.tets) > 1000
+    assert (signed_volumes(res.points, res.tets) > 0).all()
+    bf, cnt = boundary_faces(res.tets)
+    assert cnt.max() <= 2, "a face in more than two tetrahedra"
+    # Closed manifold: every directed boundary edge once, its reverse once.
+    e = np.vstack([bf[:, [0, 1]], bf[:, [1, 2]], bf[:, [2, 0]]])
+    keys = {tuple(x) for x in e}
+    assert len(keys) == len(e) and all((b, a) in keys for a, b in keys)
+    bn = np.unique(bf)
+    assert set(bn) == set(np.flatnonzero(res.boundary))
+    assert len(bn) - len(e) // 2 + len(bf) == 2
+    # Every boundary node lies on an input triangle.
+    A, B, C = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    n = np.cross(B - A, C - A)
+    nn = np.einsum("ij,ij->i", n, n)
+    diag = np.linalg.norm(v.max(0) - v.min(0))
+    for x in res.points[bn]:
+        plane = np.abs(np.einsum("ij,ij->i", n, x - A)) / np.sqrt(nn)
+        w = [np.einsum("ij,ij->i", n, np.cross(P - x, Q - x)) / nn for P, Q in ((B, C), (C, A), (A, B))]
+        inside = (w[0] >= -1e-9) & (w[1] >= -1e-9) & (w[2] >= -1e-9)
+        assert (inside & (plane < 1e-9 * diag)).any(), f"boundary node {x} is not on the input surface"
+    assert res.report["hausdorff_rel"] < 0.02
+
+
+def test_parametric_coordinates_are_a_valid_mesh_of_the_cube(star):
+    _, _, res = star
+    o, edge = np.array(res.stats["cube_origin"]), res.stats["cube_edge"]
+    u = (res.parametric - o) / edge
+    assert u.min() >= -1e-12 and u.max() <= 1 + 1e-12
+    assert (signed_volumes(u, res.tets) > 0).all()
+    # Total parametric volume is the cube's; boundary nodes are on the cube's boundary.
+    assert abs(signed_volumes(u, res.tets).sum() - 1.0) < 1e-9
+    on = (np.abs(u) < 1e-12) | (np.abs(u - 1) < 1e-12)
+    assert on[res.boundary].any(axis=1).all() and not on[~res.boundary].any(axis=1).any()
+
+
+def test_no_tet_with_four_boundary_vertices_and_no_interior_face_with_three(star):
+    _, _, res = star
+    b = res.boundary
+    assert not b[res.tets].all(axis=1).any()
+    f = faces_of(res.tets)
+    key, cnt = np.unique(np.sort(f, axis=1), axis=0, return_counts=True)
+    assert not (b[key].all(axis=1) & (cnt == 2)).any()
+
+
+def test_report_has_exactly_the_issue_keys(star):
+    _, _, res = star
+    rep = res.report
+    assert set(rep) == {"nodes", "tets", "boundary_nodes", "boundary_faces", "inverted", "q1", "q2", "q3",
+                        "times", "peak_memory_bytes", "hausdorff_abs", "hausdorff_rel"}
+    assert set(rep["times"]) == {"intake", "refine", "chords", "map_boundary", "relocate", "sus", "report", "total"}
+    q = meccano.quality_report(res.points, res.tets)
+    assert rep["q1"] == q["q1"] and rep["q3"] == q["q3"]
+
+
+def test_smaller_tolerance_gives_more_elements_and_a_closer_boundary():
+    v, f = star_surface()
+    a = meccano.mesh(v, f, eps_rel=4e-6, min_level=3)
+    b = meccano.mesh(v, f, eps_rel=4e-7, min_level=3)
+    assert b.report["tets"] > a.report["tets"]
+    assert b.stats["max_distance"] < a.stats["max_distance"] <= a.stats["eps"]
+
+
+def test_inputs_are_not_modified_and_bad_options_are_typed():
+    v, f = star_surface(n=6)
+    v0, f0 = v.copy(), f.copy()
+    meccano.mesh(v, f, eps_rel=1e-5, min_level=3)
+    assert (v == v0).all() and (f == f0).all()
+    with pytest.raises(meccano.MeccanoError, match="not both"):
+        meccano.mesh(v, f, eps=1.0, eps_rel=1.0)
+    with pytest.raises(meccano.MeccanoError, match="positive"):
+        meccano.mesh(v, f, eps_rel=-1.0)
+
+
+def test_bad_surfaces_are_rejected_before_any_work():
+    v, f = star_surface(n=6)
+    with pytest.raises(OpenSurfaceError):
+        meccano.mesh(v, f[1:])
+    rv, rf, _ = meccano.surface.read_surface_arrays(DATA / "rocker-arm.obj")
+    with pytest.raises(GenusError):
+        meccano.mesh(rv, rf)
+    # A dent through the centroid: not star-shaped, refused by the stand-in Pi with a reason.
+    w = v.copy()
+    w[f[0]] *= -0.2
+    with pytest.raises((meccano.MeccanoError, SurfaceError), match="star-shaped|intersect"):
+        meccano.mesh(w, f, min_level=3)
+
+
+def run_cli(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "meccano", *map(str, args)], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})})
+
+
+def test_cli_writes_every_format_with_point_and_cell_data(tmp_path):
+    import meshio
+
+    v, f = star_surface(n=8)
+    src = tmp_path / "star.obj"
+    meshio.write(src, meshio.Mesh(v, [("triangle", f)]))
+    for ext in ("vtu", "msh", "mesh"):
+        out = tmp_path / f"m.{ext}"
+        args = ["mesh", src, "-o", out, "--eps-rel", "2e-6", "--min-level", "3", "--quiet"]
+        if ext == "vtu":
+            args += ["--report", tmp_path / "r.json", "--png", tmp_path / "pic"]
+        r = run_cli(*args)
+        assert r.returncode == 0, r.stderr
+        m = meshio.read(out)
+        assert len(m.cells_dict["tetra"]) > 0
+        if ext != "mesh":  # MEDIT stores only integer references
+            assert m.point_data["parametric"].shape == (len(m.points), 3)
+            assert set(m.cell_data) >= {"q1", "q2", "q3"}
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["inverted"] == 0 and "hausdorff_rel" in rep
+    for name in ("section", "quality", "boundary"):
+        assert (tmp_path / f"pic_{name}.png").stat().st_size > 10_000
+
+
+def test_cli_rejects_genus_one_naming_the_polycube(tmp_path):
+    r = run_cli("mesh", DATA / "rocker-arm.obj", "-o", tmp_path / "x.vtu", "--quiet")
+    assert r.returncode == 2 and "polycube" in r.stderr
+    assert not (tmp_path / "x.vtu").exists()
+
+
+def test_same_mesh_with_one_and_two_threads(tmp_path):
+    import meshio
+
+    v, f = star_surface(n=8)
+    src = tmp_path / "star.obj"
+    meshio.write(src, meshio.Mesh(v, [("triangle", f)]))
+    digests = []
+    for threads in ("1", "2"):
+        out = tmp_path / f"t{threads}.vtu"
+        r = run_cli("mesh", src, "-o", out, "--eps-rel", "1e-6", "--min-level", "6", "--quiet",
+                    env={"RAYON_NUM_THREADS": threads})
+        assert r.returncode == 0, r.stderr
+        m = meshio.read(out)
+        digests.append(hashlib.sha256(m.points.tobytes() + m.cells_dict["tetra"].tobytes()
+                                      + m.point_data["parametric"].tobytes()).hexdigest())
+    assert digests[0] == digests[1]
