@@ -63,15 +63,13 @@ mod tests {
     use crate::mesher::boundary_map::StarShapedMap;
 
     #[test]
-    fn flat_map_has_zero_distance_and_curved_map_shrinks_like_h4() {
-        // A plane patch of a cube face maps affinely under the identity-like "cube" surface:
-        // a huge ellipsoid radius is not flat, so use the sphere and check the h^4 decay.
+    fn distance_on_the_sphere_shrinks_like_h4() {
+        // Area ~ h^2 times deviation ~ h^2: halving the triangle divides d(T) by about 16.
         let map = StarShapedMap::ellipsoid([0.0; 3], [1.0; 3]);
         let tri = |h: f64| [[0.5, 0.5, 1.0], [0.5 + h, 0.5, 1.0], [0.5, 0.5 + h, 1.0]];
         let d1 = triangle_distance(&map, tri(0.1)).unwrap();
         let d2 = triangle_distance(&map, tri(0.05)).unwrap();
         assert!(d1 > 0.0);
-        // area ~ h^2, height ~ h^2: volume ~ h^4.
         let ratio = d1 / d2;
         assert!((ratio - 16.0).abs() < 2.0, "ratio {ratio}");
         assert!(triangle_distance(&map, [[0.5, 0.5, 0.5], [1.0, 0.5, 0.5], [1.0, 1.0, 1.0]]).is_err());

@@ -61,7 +61,8 @@ pub struct MeshOutput {
     pub parametric: Vec<Point3>,
     /// #P whether the node is on the surface.
     pub boundary: Vec<bool>,
-    /// #T forest leaf of each tetrahedron (the chord layer's map back to the forest).
+    /// #T forest element id of the leaf each tetrahedron lies in (the chord layer's map back
+    /// to the forest, for marking leaves from the output mesh).
     pub leaf_of_tet: Vec<u32>,
     pub eps: f64,
     pub adapt: AdaptStats,
@@ -109,6 +110,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
 
     let t = Instant::now();
     let layer = chord_layer(&leaves.points, &leaves.tets);
+    let leaf_of_tet: Vec<u32> = layer.leaf_of_tet.iter().map(|&i| leaves.leaf_ids[i as usize]).collect();
     drop(leaves);
     let (unit, tets) = (layer.points, layer.tets);
     times.chords = t.elapsed().as_secs_f64();
@@ -171,7 +173,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         tets: mesh.tets,
         parametric,
         boundary,
-        leaf_of_tet: layer.leaf_of_tet,
+        leaf_of_tet,
         eps,
         adapt,
         forest_leaves,
