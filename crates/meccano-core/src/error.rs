@@ -19,6 +19,14 @@ pub enum MeccanoError {
     /// Input that is well-formed but cannot be used for the requested operation.
     #[error("{0}")]
     InvalidInput(String),
+
+    /// A point given to the inverse map Pi does not lie on the cube's boundary.
+    #[error("point {index} is not on the cube boundary (distance {distance:.3e} in unit-cube coordinates)")]
+    PointOffCube { index: usize, distance: f64 },
+
+    /// The surface parameterization could not be made one-to-one.
+    #[error("parameterization failed: {0}")]
+    ParameterizationFailed(String),
 }
 
 pub type Result<T> = std::result::Result<T, MeccanoError>;

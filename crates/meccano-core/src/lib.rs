@@ -5,6 +5,7 @@
 //! One module per stage of the pipeline:
 //!
 //! - [`geometry`]: exact predicates and the paper's quality metrics (q1, q2, q3).
+//! - [`param`]: the one-to-one map of a genus-0 surface onto the cube boundary, and Pi.
 //! - [`error`]: the typed errors every stage returns instead of panicking.
 //!
 //! Indices are `u32` in storage, coordinates `f64`; every tetrahedron we output is positively
@@ -12,5 +13,6 @@
 
 pub mod error;
 pub mod geometry;
+pub mod param;
 
 pub use error::{MeccanoError, Result};

@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 mod convert;
 mod quality;
+mod param;
 
 pyo3::create_exception!(_core, MeccanoError, pyo3::exceptions::PyValueError, "Invalid input to a meccano operation.");
 
@@ -13,5 +14,6 @@ pyo3::create_exception!(_core, MeccanoError, pyo3::exceptions::PyValueError, "In
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
     quality::register(m)?;
+    param::register(m)?;
     Ok(())
 }

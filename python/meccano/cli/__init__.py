@@ -6,8 +6,10 @@ import sys
 
 from .._core import MeccanoError
 from . import quality as quality_cmd
+from . import param as param_cmd
 
 COMMANDS = [quality_cmd]
+COMMANDS.append(param_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,158 @@
+//! Floater's mean value parameterization of each patch onto its square face.
+//!
+//! The twelve curves are parameterized once each by normalized chord length along their cube
+//! edge (so both patches of a curve see the same numbers and the map is continuous across
+//! cube edges), corners go to cube corners, and each interior vertex becomes the convex
+//! combination of its neighbours with Floater's mean value weights (Floater 2003): with a
+//! convex boundary and no dividing edge this is one-to-one (Tutte, Floater). The linear
+//! system is solved per patch with faer's sparse LU plus one step of iterative refinement.
+
+use super::cube::{self, Face};
+use super::patches::Decomposition;
+use crate::error::{MeccanoError, Result};
+use crate::geometry::{norm, sub, Point3};
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Mat;
+use rayon::prelude::*;
+
+/// Convex-combination weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weights {
+    /// Floater's mean value weights: low angle distortion, reproduces planar patches.
+    MeanValue,
+    /// Tutte's uniform weights: the most robust fallback.
+    Uniform,
+}
+
+/// Unit-cube position of each boundary vertex (corners and curve vertices), NaN elsewhere.
+/// d: the decomposition. Returns uvw #V' by 3.
+pub fn boundary_positions(d: &Decomposition) -> Vec<Point3> {
+    let mut uvw = vec![[f64::NAN; 3]; d.v.len()];
+    for (c, &vi) in d.corners.iter().enumerate() {
+        uvw[vi as usize] = cube::corner_point(c);
+    }
+    for curve in &d.curves {
+        let (a, b) = curve.faces;
+        let mut base = [0.0; 3];
+        base[cube::axis(a)] = cube::side(a) as f64;
+        base[cube::axis(b)] = cube::side(b) as f64;
+        let steps: Vec<f64> = curve.vertices.windows(2).map(|w| norm(sub(d.v[w[1] as usize], d.v[w[0] as usize]))).collect();
+        let total: f64 = steps.iter().sum();
+        let mut s = 0.0;
+        let last = curve.vertices.len() - 1;
+        for (i, &vi) in curve.vertices.iter().enumerate().take(last).skip(1) {
+            s += steps[i - 1];
+            let mut p = base;
+            p[curve.free_axis] = s / total;
+            uvw[vi as usize] = p;
+        }
+    }
+    uvw
+}
+
+/// Maps every vertex of the decomposition into the unit cube's boundary.
+/// Inputs: d (the decomposition), weights (per patch; 6 entries).
+/// Output: uvw #V' by 3, each vertex on the face of its patch (boundary vertices on cube edges).
+pub fn parameterize_patches(d: &Decomposition, weights: &[Weights; 6]) -> Result<Vec<Point3>> {
+    let mut uvw = boundary_positions(d);
+    let solved: Vec<Result<Vec<(u32, [f64; 2])>>> = (0..6u8)
+        .into_par_iter()
+        .map(|face| solve_patch(d, &uvw, face, weights[face as usize]))
+        .collect();
+    for (face, r) in solved.into_iter().enumerate() {
+        for (vi, st) in r? {
+            uvw[vi as usize] = cube::from_face(face as Face, st);
+        }
+    }
+    Ok(uvw)
+}
+
+/// Kahan's stable tan(angle/2) between vectors a and b.
+#[inline]
+fn tan_half_angle(a: Point3, b: Point3) -> f64 {
+    let (la, lb) = (norm(a), norm(b));
+    let p = [a[0] * lb, a[1] * lb, a[2] * lb];
+    let q = [b[0] * la, b[1] * la, b[2] * la];
+    norm(sub(p, q)) / norm([p[0] + q[0], p[1] + q[1], p[2] + q[2]])
+}
+
+/// Solves patch `face` for its interior vertices: returns (vertex, frame coordinates) pairs.
+/// uvw: boundary positions (#V' by 3; NaN for interior vertices).
+pub fn solve_patch(d: &Decomposition, uvw: &[Point3], face: Face, weights: Weights) -> Result<Vec<(u32, [f64; 2])>> {
+    let tris: Vec<usize> = (0..d.f.len()).filter(|&t| d.label[t] == face).collect();
+    // Interior vertices: not on any corner or curve.
+    let mut local = vec![u32::MAX; d.v.len()];
+    let mut interior = Vec::new();
+    for &t in &tris {
+        for &i in &d.f[t] {
+            if uvw[i as usize][0].is_nan() && local[i as usize] == u32::MAX {
+                local[i as usize] = interior.len() as u32;
+                interior.push(i);
+            }
+        }
+    }
+    let n = interior.len();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let mut row_sum = vec![0.0; n];
+    let mut entries: Vec<(usize, u32, f64)> = Vec::with_capacity(6 * tris.len());
+    for &t in &tris {
+        let tri = d.f[t];
+        for k in 0..3 {
+            let i = tri[k];
+            let li = local[i as usize];
+            if li == u32::MAX {
+                continue;
+            }
+            let (j, m) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            let (a, b) = (sub(d.v[j as usize], d.v[i as usize]), sub(d.v[m as usize], d.v[i as usize]));
+            let (wj, wm) = match weights {
+                Weights::MeanValue => {
+                    let th = tan_half_angle(a, b);
+                    (th / norm(a), th / norm(b))
+                }
+                Weights::Uniform => (0.5, 0.5),
+            };
+            if !(wj.is_finite() && wm.is_finite() && wj > 0.0 && wm > 0.0) {
+                return Err(MeccanoError::InvalidInput(format!(
+                    "mean value weights undefined at vertex {i} (triangle {} has a zero-length edge or angle)", d.parent[t])));
+            }
+            row_sum[li as usize] += wj + wm;
+            entries.push((li as usize, j, wj));
+            entries.push((li as usize, m, wm));
+        }
+    }
+    let mut triplets: Vec<Triplet<usize, usize, f64>> = (0..n).map(|i| Triplet::new(i, i, 1.0)).collect();
+    let mut rhs = Mat::<f64>::zeros(n, 2);
+    for &(i, j, w) in &entries {
+        let lam = w / row_sum[i];
+        let lj = local[j as usize];
+        if lj == u32::MAX {
+            let st = cube::to_face(face, uvw[j as usize]);
+            rhs[(i, 0)] += lam * st[0];
+            rhs[(i, 1)] += lam * st[1];
+        } else {
+            triplets.push(Triplet::new(i, lj as usize, -lam));
+        }
+    }
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
+        .map_err(|e| MeccanoError::InvalidInput(format!("patch {face}: cannot assemble the system ({e:?})")))?;
+    let lu = a.sp_lu().map_err(|e| MeccanoError::InvalidInput(format!("patch {face}: sparse LU failed ({e:?})")))?;
+    let mut x = rhs.clone();
+    lu.solve_in_place(x.as_mut());
+    // One step of iterative refinement: r = b - A x, x += A^{-1} r.
+    let mut r = rhs;
+    for t in &triplets {
+        for c in 0..2 {
+            r[(t.row, c)] -= t.val * x[(t.col, c)];
+        }
+    }
+    lu.solve_in_place(r.as_mut());
+    Ok(interior
+        .iter()
+        .enumerate()
+        .map(|(i, &vi)| (vi, [x[(i, 0)] + r[(i, 0)], x[(i, 1)] + r[(i, 1)]]))
+        .collect())
+}

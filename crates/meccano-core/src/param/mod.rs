@@ -1,0 +1,229 @@
+//! The one-to-one map of a closed genus-0 surface onto the boundary of a cube, and its inverse
+//! Pi (the meccano method's boundary parameterization).
+//!
+//! Construction (notes/parameterization-experiments.md, "C"): a conformal spherical image
+//! decides six patches with the cube's face connectivity ([`patches`]); each patch is mapped
+//! onto its square by Floater's mean value coordinates ([`mean_value`]); the image is proven
+//! one-to-one with exact predicates before it is returned ([`validate`]); Pi locates points
+//! in the parametric triangulation ([`pi`]).
+//!
+//! Coordinates: internally the cube is [0,1]^3; the user's cube is `origin + edge * [0,1]^3`.
+
+pub mod cube;
+pub mod distortion;
+pub mod mean_value;
+pub mod patches;
+pub mod pi;
+pub mod shapes;
+pub mod sphere;
+pub mod topology;
+pub mod validate;
+
+use crate::error::{MeccanoError, Result};
+use crate::geometry::{cross, dot, Point3};
+use cube::Face;
+use mean_value::Weights;
+use std::time::Instant;
+
+/// Where the cube is. `None` fields take the default: centred at the solid's volume centroid,
+/// with the solid's volume (edge = cbrt(volume)).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CubePlacement {
+    pub center: Option<Point3>,
+    pub edge: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ParamOptions {
+    pub sphere: sphere::SphereOptions,
+    pub patches: patches::PatchOptions,
+    pub cube: CubePlacement,
+}
+
+/// How the construction went (for reports and tests).
+#[derive(Debug, Clone, Default)]
+pub struct ParamStats {
+    pub sphere_steps: usize,
+    pub sphere_roundness: f64,
+    pub sphere_mirrored: bool,
+    pub sphere_flipped: usize,
+    pub splits: usize,
+    /// Cube orientations whose labelling was rejected before the one used.
+    pub rejected_labellings: usize,
+    /// Whether the patches came from central projection (the sphere labelling failed).
+    pub central_labelling: bool,
+    /// Patches that needed the uniform-weight fallback to be one-to-one.
+    pub uniform_fallback: Vec<Face>,
+    pub seconds_sphere: f64,
+    pub seconds_patches: f64,
+    pub seconds_solve: f64,
+    pub seconds_validate: f64,
+    pub seconds_index: f64,
+}
+
+/// A validated one-to-one map between a surface and the boundary of a cube.
+#[derive(Debug, Clone)]
+pub struct CubeMap {
+    /// Lower corner and edge length of the user's cube.
+    pub origin: Point3,
+    pub edge: f64,
+    /// Number of input vertices; `v[..n_input]` are the input vertices.
+    pub n_input: usize,
+    /// v #V' by 3: surface vertices (input, then midpoints of split edges).
+    pub v: Vec<Point3>,
+    /// f #F' by 3: the surface triangulation the map is linear on.
+    pub f: Vec<[u32; 3]>,
+    /// parent #F': input triangle of each triangle.
+    pub parent: Vec<u32>,
+    /// label #F': cube face of each triangle.
+    pub label: Vec<Face>,
+    /// uvw #V' by 3: unit-cube position of each vertex.
+    pub uvw: Vec<Point3>,
+    /// Corner vertices (index = corner bits x + 2y + 4z).
+    pub corners: [u32; 8],
+    /// Rotation applied to the spherical image before labelling.
+    pub rotation: [[f64; 3]; 3],
+    pub checks: Vec<validate::PatchCheck>,
+    pub stats: ParamStats,
+    index: pi::PiIndex,
+}
+
+/// Parameterizes V (#V by 3), F (#F by 3, closed, manifold, outward oriented, genus 0) onto
+/// the cube's boundary. Never returns a folded map: either every patch passes the exact
+/// validation or the result is a typed error.
+pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result<CubeMap> {
+    let he = topology::check_genus0_surface(v, f)?;
+    let mut stats = ParamStats::default();
+    let t0 = Instant::now();
+    let s = sphere::conformal_sphere(v, f, &opts.sphere)?;
+    stats.sphere_steps = s.steps;
+    stats.sphere_roundness = s.roundness;
+    stats.sphere_mirrored = s.mirrored;
+    stats.sphere_flipped = s.flipped;
+    stats.seconds_sphere = t0.elapsed().as_secs_f64();
+
+    let t1 = Instant::now();
+    // Fallback labelling: central projection from the volume centroid (the paper's reading
+    // of "project onto the cube"); it helps where the flow had to stop early.
+    let mut d = match patches::decompose(v, f, &he, &s.points, &opts.patches) {
+        Ok(d) => d,
+        Err(sphere_err) => {
+            let c = volume_centroid(v, f);
+            let dirs: Vec<Point3> = v.iter().map(|p| crate::geometry::sub(*p, c)).collect();
+            stats.central_labelling = true;
+            patches::decompose(v, f, &he, &dirs, &opts.patches).map_err(|e| {
+                MeccanoError::ParameterizationFailed(format!("sphere labelling: {sphere_err}; central labelling: {e}"))
+            })?
+        }
+    };
+    stats.seconds_patches = t1.elapsed().as_secs_f64();
+    stats.splits = d.splits;
+    stats.rejected_labellings = d.rejected;
+
+    let t2 = Instant::now();
+    let dhe = topology::HalfEdges::new(d.v.len(), &d.f)?;
+    let mut weights = [Weights::MeanValue; 6];
+    let mut uvw = mean_value::parameterize_patches(&d, &weights)?;
+    stats.seconds_solve = t2.elapsed().as_secs_f64();
+    let t3 = Instant::now();
+    let mut checks = validate::validate(&d.f, &d.label, &uvw, &dhe);
+    // Repair: patches that round-off folded get Tutte's weights (the best-conditioned convex
+    // combination); the map is only returned once every patch passes.
+    let failing: Vec<Face> = checks.iter().filter(|c| !c.is_bijective()).map(|c| c.face).collect();
+    if !failing.is_empty() {
+        for &face in &failing {
+            weights[face as usize] = Weights::Uniform;
+        }
+        uvw = mean_value::parameterize_patches(&d, &weights)?;
+        checks = validate::validate(&d.f, &d.label, &uvw, &dhe);
+        stats.uniform_fallback = failing;
+    }
+    if let Some(c) = checks.iter().find(|c| !c.is_bijective()) {
+        return Err(MeccanoError::ParameterizationFailed(format!(
+            "patch {} is not one-to-one even with uniform weights: {} flipped, {} degenerate of {} triangles, boundary {}",
+            c.face, c.flipped, c.degenerate, c.triangles, if c.boundary_ok { "ok" } else { "not winding once" })));
+    }
+    stats.seconds_validate = t3.elapsed().as_secs_f64();
+
+    let (origin, edge) = placement(v, f, &opts.cube)?;
+    let t4 = Instant::now();
+    let index = pi::PiIndex::new(&d.f, &d.label, &uvw);
+    stats.seconds_index = t4.elapsed().as_secs_f64();
+    Ok(CubeMap {
+        origin,
+        edge,
+        n_input: v.len(),
+        v: std::mem::take(&mut d.v),
+        f: std::mem::take(&mut d.f),
+        parent: std::mem::take(&mut d.parent),
+        label: std::mem::take(&mut d.label),
+        uvw,
+        corners: d.corners,
+        rotation: d.rotation,
+        checks,
+        stats,
+        index,
+    })
+}
+
+/// Enclosed volume and its centroid.
+fn volume_and_centroid(v: &[Point3], f: &[[u32; 3]]) -> (f64, Point3) {
+    let (mut vol, mut c) = (0.0, [0.0; 3]);
+    let o = topology::centroid(v);
+    for t in f {
+        let [a, b, d] = t.map(|i| crate::geometry::sub(v[i as usize], o));
+        let w = dot(a, cross(b, d)) / 6.0;
+        vol += w;
+        for k in 0..3 {
+            c[k] += w * (a[k] + b[k] + d[k]) / 4.0;
+        }
+    }
+    (vol, [o[0] + c[0] / vol, o[1] + c[1] / vol, o[2] + c[2] / vol])
+}
+
+fn volume_centroid(v: &[Point3], f: &[[u32; 3]]) -> Point3 {
+    volume_and_centroid(v, f).1
+}
+
+/// The user's cube, or the default: centred at the volume centroid with the solid's volume.
+fn placement(v: &[Point3], f: &[[u32; 3]], p: &CubePlacement) -> Result<(Point3, f64)> {
+    let (vol, c) = volume_and_centroid(v, f);
+    let center = p.center.unwrap_or(c);
+    let edge = p.edge.unwrap_or(vol.cbrt());
+    if !(edge.is_finite() && edge > 0.0) || !center.iter().all(|x| x.is_finite()) {
+        return Err(MeccanoError::InvalidInput(format!("the cube needs a finite centre and a positive edge, got {center:?}, {edge}")));
+    }
+    Ok(([center[0] - edge / 2.0, center[1] - edge / 2.0, center[2] - edge / 2.0], edge))
+}
+
+impl CubeMap {
+    /// Cube-boundary position (user coordinates) of every vertex of the refined mesh (#V' by 3).
+    pub fn cube_points(&self) -> Vec<Point3> {
+        self.uvw.iter().map(|&q| self.to_user(q)).collect()
+    }
+
+    #[inline]
+    fn to_user(&self, q: Point3) -> Point3 {
+        [0, 1, 2].map(|k| self.origin[k] + self.edge * q[k])
+    }
+
+    /// Pi: points #P by 3 on the cube boundary (user coordinates, within 1e-9 edge lengths)
+    /// -> surface points #P by 3 and the input triangle holding each (#P).
+    pub fn pi(&self, points: &[Point3]) -> Result<(Vec<Point3>, Vec<u32>)> {
+        let q: Vec<Point3> = points.iter().map(|p| [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.edge)).collect();
+        let (x, t) = pi::pi_unit(&self.index, &self.v, &q, 1e-9)?;
+        Ok((x, t.into_iter().map(|t| self.parent[t as usize]).collect()))
+    }
+
+    /// Distortion per patch (faces 0..6) and overall (last entry).
+    pub fn distortion(&self) -> Vec<distortion::Distortion> {
+        distortion::distortion(&self.v, &self.f, &self.label, &self.uvw)
+    }
+
+    pub fn is_bijective(&self) -> bool {
+        self.checks.iter().all(|c| c.is_bijective())
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,216 @@
+//! Pi, the inverse map: cube-boundary points to surface points.
+//!
+//! Each face keeps its image triangles in an adaptive grid over the unit square (a uniform
+//! grid whose crowded cells are grids again, because mean value maps shrink some regions by
+//! orders of magnitude); a query point finds its cell, the parametric triangle that holds it,
+//! and interpolates the surface position barycentrically. Batches run in parallel.
+
+use super::cube::{self, Face};
+use crate::error::{MeccanoError, Result};
+use crate::geometry::Point3;
+use rayon::prelude::*;
+
+/// A parametric triangle prepared for barycentric coordinates: lambda_{1,2} = inv (q - o).
+#[derive(Debug, Clone, Copy)]
+struct ParamTri {
+    o: [f64; 2],
+    inv: [[f64; 2]; 2],
+    verts: [u32; 3],
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Node {
+    Leaf { start: u32, len: u32 },
+    Grid { x0: f64, y0: f64, w: f64, r: u32, first: u32 },
+}
+
+#[derive(Debug, Clone)]
+struct FaceIndex {
+    tris: Vec<ParamTri>,
+    /// Triangle id (into the refined triangle list) of each entry of `tris`.
+    ids: Vec<u32>,
+    nodes: Vec<Node>,
+    items: Vec<u32>,
+}
+
+/// Point location over the six faces.
+#[derive(Debug, Clone)]
+pub struct PiIndex {
+    faces: Vec<FaceIndex>,
+}
+
+const LEAF: usize = 8;
+const MAX_DEPTH: usize = 10;
+/// Padding of triangle boxes, so points on cell borders find their triangle.
+const PAD: f64 = 1e-12;
+
+impl PiIndex {
+    /// f #F by 3, label #F (cube face), uvw #V by 3 unit-cube positions of a validated map.
+    pub fn new(f: &[[u32; 3]], label: &[Face], uvw: &[Point3]) -> PiIndex {
+        let faces = (0..6u8)
+            .into_par_iter()
+            .map(|face| {
+                let mut tris = Vec::new();
+                let mut ids = Vec::new();
+                for (t, tri) in f.iter().enumerate() {
+                    if label[t] != face {
+                        continue;
+                    }
+                    let [a, b, c] = tri.map(|i| cube::to_face(face, uvw[i as usize]));
+                    let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+                    let det = e1[0] * e2[1] - e1[1] * e2[0];
+                    let inv = [[e2[1] / det, -e2[0] / det], [-e1[1] / det, e1[0] / det]];
+                    tris.push(ParamTri { o: a, inv, verts: *tri });
+                    ids.push(t as u32);
+                }
+                let boxes: Vec<[f64; 4]> = f
+                    .iter()
+                    .enumerate()
+                    .filter(|(t, _)| label[*t] == face)
+                    .map(|(_, tri)| {
+                        let p = tri.map(|i| cube::to_face(face, uvw[i as usize]));
+                        [
+                            p.iter().map(|q| q[0]).fold(f64::INFINITY, f64::min) - PAD,
+                            p.iter().map(|q| q[1]).fold(f64::INFINITY, f64::min) - PAD,
+                            p.iter().map(|q| q[0]).fold(f64::NEG_INFINITY, f64::max) + PAD,
+                            p.iter().map(|q| q[1]).fold(f64::NEG_INFINITY, f64::max) + PAD,
+                        ]
+                    })
+                    .collect();
+                let mut fi = FaceIndex { tris, ids, nodes: vec![Node::Leaf { start: 0, len: 0 }], items: Vec::new() };
+                let all: Vec<u32> = (0..boxes.len() as u32).collect();
+                build(&mut fi, &boxes, 0, all, [0.0, 0.0, 1.0], 0);
+                fi
+            })
+            .collect();
+        PiIndex { faces }
+    }
+
+    /// Locates frame point st on `face`: (refined triangle id, barycentric coordinates).
+    #[inline]
+    pub fn locate(&self, face: Face, st: [f64; 2]) -> (u32, [u32; 3], [f64; 3]) {
+        let fi = &self.faces[face as usize];
+        let mut node = fi.nodes[0];
+        loop {
+            match node {
+                Node::Grid { x0, y0, w, r, first } => {
+                    let cell = |x: f64, x0: f64| (((x - x0) / w * r as f64) as i64).clamp(0, r as i64 - 1) as u32;
+                    node = fi.nodes[(first + cell(st[1], y0) * r + cell(st[0], x0)) as usize];
+                }
+                Node::Leaf { start, len } => {
+                    let mut best = (f64::NEG_INFINITY, 0usize, [0.0; 3]);
+                    for &k in &fi.items[start as usize..(start + len) as usize] {
+                        let t = &fi.tris[k as usize];
+                        let (dx, dy) = (st[0] - t.o[0], st[1] - t.o[1]);
+                        let l1 = t.inv[0][0] * dx + t.inv[0][1] * dy;
+                        let l2 = t.inv[1][0] * dx + t.inv[1][1] * dy;
+                        let l = [1.0 - l1 - l2, l1, l2];
+                        let m = l[0].min(l[1]).min(l[2]);
+                        if m > best.0 {
+                            best = (m, k as usize, l);
+                            if m >= 0.0 {
+                                break;
+                            }
+                        }
+                    }
+                    let (_, k, mut l) = best;
+                    if best.0 < 0.0 {
+                        // Round-off just outside the nearest triangle: project onto it.
+                        l = l.map(|x| x.max(0.0));
+                        let s = l[0] + l[1] + l[2];
+                        l = l.map(|x| x / s);
+                    }
+                    return (fi.ids[k], fi.tris[k].verts, l);
+                }
+            }
+        }
+    }
+}
+
+/// Fills node `at` for the square [x0, x0 + w] x [y0, y0 + w] holding triangles `items`.
+fn build(fi: &mut FaceIndex, boxes: &[[f64; 4]], at: usize, items: Vec<u32>, sq: [f64; 3], depth: usize) {
+    let [x0, y0, w] = sq;
+    if items.len() <= LEAF || depth >= MAX_DEPTH {
+        fi.nodes[at] = Node::Leaf { start: fi.items.len() as u32, len: items.len() as u32 };
+        fi.items.extend(items);
+        return;
+    }
+    let r = ((items.len() as f64 / 2.0).sqrt().ceil() as usize).clamp(2, 2048);
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); r * r];
+    let h = w / r as f64;
+    let cell = |x: f64, x0: f64| (((x - x0) / h).floor() as i64).clamp(0, r as i64 - 1) as usize;
+    for &k in &items {
+        let b = boxes[k as usize];
+        for iy in cell(b[1], y0)..=cell(b[3], y0) {
+            for ix in cell(b[0], x0)..=cell(b[2], x0) {
+                cells[iy * r + ix].push(k);
+            }
+        }
+    }
+    // A split that does not thin out the lists (all boxes span the square) would not end.
+    let most = cells.iter().map(|c| c.len()).max().unwrap_or(0);
+    if most == items.len() && depth > 0 {
+        fi.nodes[at] = Node::Leaf { start: fi.items.len() as u32, len: items.len() as u32 };
+        fi.items.extend(items);
+        return;
+    }
+    let first = fi.nodes.len();
+    fi.nodes.resize(first + r * r, Node::Leaf { start: 0, len: 0 });
+    fi.nodes[at] = Node::Grid { x0, y0, w, r: r as u32, first: first as u32 };
+    for (c, list) in cells.into_iter().enumerate() {
+        let (ix, iy) = (c % r, c / r);
+        build(fi, boxes, first + c, list, [x0 + ix as f64 * h, y0 + iy as f64 * h, h], depth + 1);
+    }
+}
+
+/// The cube face holding unit-cube point q (lowest face id on edges and corners), within
+/// `tol` of the boundary; None if q is off the cube boundary.
+#[inline]
+pub fn face_of_point(q: Point3, tol: f64) -> Option<Face> {
+    if q.iter().any(|&c| !(c >= -tol && c <= 1.0 + tol)) {
+        return None;
+    }
+    (0..6u8).find(|&face| (q[cube::axis(face)] - cube::side(face) as f64).abs() <= tol)
+}
+
+/// Evaluates Pi on a batch of unit-cube points.
+/// Inputs: index (of the map), v #V by 3 surface positions of the refined mesh, q #P by 3
+/// unit-cube points on the boundary (within tol).
+/// Outputs: surface points #P by 3 and refined triangle ids #P; or PointOffCube for the first
+/// point that is not on the cube boundary.
+pub fn pi_unit(index: &PiIndex, v: &[Point3], q: &[Point3], tol: f64) -> Result<(Vec<Point3>, Vec<u32>)> {
+    let mut pts = vec![[0.0; 3]; q.len()];
+    let mut ids = vec![0u32; q.len()];
+    const CHUNK: usize = 4096;
+    let bad: Option<usize> = pts
+        .par_chunks_mut(CHUNK)
+        .zip(ids.par_chunks_mut(CHUNK))
+        .enumerate()
+        .filter_map(|(c, (pc, ic))| {
+            for (k, (p, id)) in pc.iter_mut().zip(ic.iter_mut()).enumerate() {
+                let i = c * CHUNK + k;
+                let Some(face) = face_of_point(q[i], tol) else { return Some(i) };
+                let st = cube::to_face(face, q[i]).map(|x| x.clamp(0.0, 1.0));
+                let (t, verts, l) = index.locate(face, st);
+                let [a, b, d] = verts.map(|j| v[j as usize]);
+                *p = [0, 1, 2].map(|k| l[0] * a[k] + l[1] * b[k] + l[2] * d[k]);
+                *id = t;
+            }
+            None
+        })
+        .min();
+    if let Some(i) = bad {
+        return Err(MeccanoError::PointOffCube { index: i, distance: distance_to_boundary(q[i]) });
+    }
+    Ok((pts, ids))
+}
+
+/// Euclidean distance of a unit-cube point to the cube's boundary.
+pub fn distance_to_boundary(q: Point3) -> f64 {
+    let excess: f64 = q.iter().map(|&c| (-c).max(c - 1.0).max(0.0).powi(2)).sum();
+    if excess > 0.0 {
+        excess.sqrt()
+    } else {
+        q.iter().map(|&c| c.min(1.0 - c)).fold(f64::INFINITY, f64::min)
+    }
+}

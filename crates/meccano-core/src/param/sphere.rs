@@ -1,0 +1,207 @@
+//! Spherical embedding by conformalized mean curvature flow (Kazhdan, Solomon, Ben-Chen 2012),
+//! then Möbius centring. Used to decide the six patches: a rounded image of any genus-0
+//! surface, in which central projection onto the cube gives well-shaped regions even where
+//! the surface itself is far from star-shaped (notes/parameterization-experiments.md).
+
+use super::topology::signed_volume;
+use crate::error::{MeccanoError, Result};
+use crate::geometry::{cross, dot, norm, sub, Point3};
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{Pair, SparseColMat, SymbolicSparseColMat};
+use faer::{Mat, Side};
+
+/// Settings of the flow. The time step is relative to a surface rescaled to unit area.
+#[derive(Debug, Clone, Copy)]
+pub struct SphereOptions {
+    pub time_step: f64,
+    pub max_steps: usize,
+    /// Stop when the std/mean of the vertex radii falls below this.
+    pub roundness_tol: f64,
+    /// Stop when no vertex moves more than this in a step (unit-area scale).
+    pub step_tol: f64,
+    /// Stop (keeping the previous step) before any triangle shrinks below this fraction of the
+    /// mean triangle area: conformal images of elongated shapes squeeze exponentially and the
+    /// flow would otherwise run into underflow and pinching.
+    pub min_area_ratio: f64,
+}
+
+impl Default for SphereOptions {
+    fn default() -> Self {
+        SphereOptions { time_step: 0.05, max_steps: 100, roundness_tol: 2e-3, step_tol: 1e-6, min_area_ratio: 1e-8 }
+    }
+}
+
+/// The result: each vertex on the unit sphere, and how the flow went.
+#[derive(Debug, Clone)]
+pub struct SphereMap {
+    /// points #V: unit vectors, area-balanced (the surface-area-weighted mean is ~0).
+    pub points: Vec<Point3>,
+    pub steps: usize,
+    /// std/mean of the radii when the flow stopped (0 = round).
+    pub roundness: f64,
+    /// Whether the flow turned the surface inside out (then it was reflected back).
+    pub mirrored: bool,
+    /// Triangles whose sphere image is not positively oriented (informative: the patches only
+    /// use the image to label triangles, and the labelling is validated on its own).
+    pub flipped: usize,
+}
+
+/// Conformalized mean curvature flow of V (#V by 3), F (#F by 3) onto the unit sphere.
+pub fn conformal_sphere(v: &[Point3], f: &[[u32; 3]], opts: &SphereOptions) -> Result<SphereMap> {
+    let n = v.len();
+    let mut x = normalize_unit_area(v, f);
+    // Cotangent stiffness frozen at the input (the "conformalized" flow), lower triangle only.
+    let mut idx: Vec<Pair<usize, usize>> = (0..n).map(|i| Pair::new(i, i)).collect();
+    let mut stiff: Vec<f64> = vec![0.0; n];
+    for t in f {
+        for k in 0..3 {
+            let (i, j, o) = (t[k] as usize, t[(k + 1) % 3] as usize, t[(k + 2) % 3] as usize);
+            let (a, b) = (sub(x[i], x[o]), sub(x[j], x[o]));
+            let w = 0.5 * dot(a, b) / norm(cross(a, b)).max(f64::MIN_POSITIVE);
+            idx.push(Pair::new(i.max(j), i.min(j)));
+            stiff.push(-w);
+            stiff[i] += w;
+            stiff[j] += w;
+        }
+    }
+    let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
+        .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: cannot build the Laplacian ({e:?})")))?;
+    let mut llt_symbolic: Option<SymbolicLlt<usize>> = None;
+    let mut vals = vec![0.0; idx.len()];
+    let dt = opts.time_step;
+    let (mut steps, mut roundness) = (0, radius_spread(&x));
+    while steps < opts.max_steps && roundness > opts.roundness_tol {
+        let mass = lumped_mass(&x, f);
+        for k in 0..idx.len() {
+            vals[k] = dt * stiff[k] + if k < n { mass[k] } else { 0.0 };
+        }
+        let a = SparseColMat::new_from_argsort(symbolic.clone(), &argsort, &vals)
+            .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: {e:?}")))?;
+        let sym = match &llt_symbolic {
+            Some(s) => s.clone(),
+            None => {
+                let s = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+                    .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: symbolic Cholesky failed ({e:?})")))?;
+                llt_symbolic = Some(s.clone());
+                s
+            }
+        };
+        let llt = Llt::try_new_with_symbolic(sym, a.as_ref(), Side::Lower).map_err(|e| {
+            MeccanoError::InvalidInput(format!("sphere flow: the system is not positive definite at step {steps} ({e:?})"))
+        })?;
+        let mut rhs = Mat::from_fn(n, 3, |i, c| mass[i] * x[i][c]);
+        llt.solve_in_place(rhs.as_mut());
+        let mut y: Vec<Point3> = (0..n).map(|i| [rhs[(i, 0)], rhs[(i, 1)], rhs[(i, 2)]]).collect();
+        if !y.iter().all(|p| p.iter().all(|c| c.is_finite())) {
+            return Err(MeccanoError::InvalidInput(format!("sphere flow diverged at step {steps}")));
+        }
+        y = normalize_unit_area(&y, f);
+        let smallest = f.iter().map(|t| tri_area(&y, t)).fold(f64::INFINITY, f64::min);
+        if smallest < opts.min_area_ratio / f.len() as f64 {
+            break;
+        }
+        let moved = x.iter().zip(&y).map(|(a, b)| norm(sub(*a, *b))).fold(0.0, f64::max);
+        x = y;
+        steps += 1;
+        roundness = radius_spread(&x);
+        if moved < opts.step_tol {
+            break;
+        }
+    }
+    let mut points: Vec<Point3> = x.iter().map(|p| unit(*p)).collect();
+    let mirrored = signed_volume(&points, f) < 0.0;
+    if mirrored {
+        for p in &mut points {
+            p[0] = -p[0];
+        }
+    }
+    mobius_center(&mut points, &vertex_areas(v, f));
+    let flipped = f
+        .iter()
+        .filter(|t| {
+            let [a, b, c] = t.map(|i| points[i as usize]);
+            crate::geometry::predicates::orient3d([0.0; 3], a, b, c) != std::cmp::Ordering::Greater
+        })
+        .count();
+    Ok(SphereMap { points, steps, roundness, mirrored, flipped })
+}
+
+fn unit(p: Point3) -> Point3 {
+    let r = norm(p);
+    if r > 0.0 { p.map(|c| c / r) } else { [1.0, 0.0, 0.0] }
+}
+
+/// Triangle area of t in positions x.
+#[inline]
+pub fn tri_area(x: &[Point3], t: &[u32; 3]) -> f64 {
+    let [a, b, c] = t.map(|i| x[i as usize]);
+    0.5 * norm(cross(sub(b, a), sub(c, a)))
+}
+
+/// A third of the area of the incident triangles, per vertex (#V).
+pub fn vertex_areas(x: &[Point3], f: &[[u32; 3]]) -> Vec<f64> {
+    let mut m = vec![0.0; x.len()];
+    for t in f {
+        let a = tri_area(x, t) / 3.0;
+        for &i in t {
+            m[i as usize] += a;
+        }
+    }
+    m
+}
+
+fn lumped_mass(x: &[Point3], f: &[[u32; 3]]) -> Vec<f64> {
+    let total: f64 = f.iter().map(|t| tri_area(x, t)).sum();
+    // A collapsed neighbourhood must not make the system singular.
+    let floor = 1e-12 * total / x.len() as f64;
+    vertex_areas(x, f).into_iter().map(|m| m.max(floor)).collect()
+}
+
+/// Translated so the area-weighted centroid is the origin, scaled to unit total area.
+fn normalize_unit_area(x: &[Point3], f: &[[u32; 3]]) -> Vec<Point3> {
+    let m = vertex_areas(x, f);
+    let total: f64 = m.iter().sum();
+    let mut c = [0.0; 3];
+    for (p, w) in x.iter().zip(&m) {
+        for k in 0..3 {
+            c[k] += w * p[k];
+        }
+    }
+    let c = c.map(|s| s / total);
+    let s = 1.0 / total.sqrt();
+    x.iter().map(|p| sub(*p, c).map(|q| q * s)).collect()
+}
+
+fn radius_spread(x: &[Point3]) -> f64 {
+    let r: Vec<f64> = x.iter().map(|p| norm(*p)).collect();
+    let mean = r.iter().sum::<f64>() / r.len() as f64;
+    let var = r.iter().map(|q| (q - mean) * (q - mean)).sum::<f64>() / r.len() as f64;
+    var.sqrt() / mean
+}
+
+/// Moves points on the unit sphere by ball automorphisms until their weighted mean is the
+/// origin, so each direction gets its share of the surface area (balanced patches).
+fn mobius_center(p: &mut [Point3], w: &[f64]) {
+    let total: f64 = w.iter().sum();
+    for _ in 0..200 {
+        let mut c = [0.0; 3];
+        for (q, wi) in p.iter().zip(w) {
+            for k in 0..3 {
+                c[k] += wi * q[k];
+            }
+        }
+        let c = c.map(|s| 0.5 * s / total); // damped
+        let c2 = dot(c, c);
+        if c2 < 1e-16 {
+            break;
+        }
+        for q in p.iter_mut() {
+            // phi_c(x) = (1 - |c|^2)(x - c) / |x - c|^2 - c maps the sphere onto itself and
+            // spreads out the points near c.
+            let d = sub(*q, c);
+            let s = (1.0 - c2) / dot(d, d);
+            *q = unit([s * d[0] - c[0], s * d[1] - c[1], s * d[2] - c[2]]);
+        }
+    }
+}

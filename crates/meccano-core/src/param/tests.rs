@@ -1,0 +1,181 @@
+//! End-to-end tests of the cube map on real and synthetic surfaces.
+//! Run with `--nocapture` to see the distortion figures.
+
+use super::shapes::{read_obj, synthetic};
+use super::*;
+use crate::geometry::{norm, sub};
+
+fn surface(name: &str) -> (Vec<Point3>, Vec<[u32; 3]>) {
+    match name {
+        "nefertiti" | "fandisk" => read_obj(&format!("{}/../../data/surfaces/{name}.obj", env!("CARGO_MANIFEST_DIR"))).unwrap(),
+        _ => synthetic(name, 4),
+    }
+}
+
+fn diagonal(v: &[Point3]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in v {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    norm(sub(hi, lo))
+}
+
+/// Random points on the cube boundary (user coordinates), from a fixed seed.
+fn random_cube_points(m: &CubeMap, n: usize, seed: u64) -> Vec<Point3> {
+    let mut s = seed;
+    let mut u = move || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let face = ((u() * 6.0) as u8).min(5);
+            let q = cube::from_face(face, [u(), u()]);
+            [0, 1, 2].map(|k| m.origin[k] + m.edge * q[k])
+        })
+        .collect()
+}
+
+/// The checks every surface must pass: bijective, Pi round-trip, random points on the surface.
+fn check_surface(name: &str) {
+    let (v, f) = surface(name);
+    let t = std::time::Instant::now();
+    let m = parameterize(&v, &f, &ParamOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let secs = t.elapsed().as_secs_f64();
+    assert!(m.is_bijective(), "{name}: {:?}", m.checks);
+    for c in &m.checks {
+        assert_eq!((c.flipped, c.degenerate), (0, 0), "{name} patch {}", c.face);
+        assert!(c.boundary_ok && (c.area - 1.0).abs() < 1e-9, "{name} patch {}: {c:?}", c.face);
+    }
+    let diag = diagonal(&v);
+    // Round trip of the input vertices.
+    let cube_pts = m.cube_points();
+    let (back, _) = m.pi(&cube_pts[..m.n_input]).unwrap();
+    let worst = v.iter().zip(&back).map(|(a, b)| norm(sub(*a, *b))).fold(0.0, f64::max);
+    assert!(worst <= 1e-9 * diag, "{name}: round trip error {worst:e} (diagonal {diag})");
+    // Random cube points land on the input triangle Pi names.
+    let q = random_cube_points(&m, 20000, 7);
+    let (x, tri) = m.pi(&q).unwrap();
+    for (p, &t) in x.iter().zip(&tri) {
+        let [a, b, c] = f[t as usize].map(|i| v[i as usize]);
+        let n = cross(sub(b, a), sub(c, a));
+        let off = dot(sub(*p, a), n).abs() / norm(n);
+        assert!(off <= 1e-9 * diag, "{name}: Pi point off its triangle's plane by {off:e}");
+        // Inside the triangle: the three sub-triangles agree in orientation with n.
+        for (e0, e1) in [(a, b), (b, c), (c, a)] {
+            assert!(dot(cross(sub(e1, e0), sub(*p, e0)), n) >= -1e-9 * diag * diag * norm(n));
+        }
+    }
+    let d = m.distortion();
+    let all = d.last().unwrap();
+    let fr: Vec<f64> = d[..6].iter().map(|x| x.area_fraction).collect();
+    println!(
+        "{name:10} V={:6} F={:6} splits={:4} rejected={} steps={:3} t={secs:.2}s | area ratio q01/q50/q99 {:.2e}/{:.2}/{:.2} | conformal q50/q99/max {:.2}/{:.2}/{:.2e} | patch area min/max {:.3}/{:.3}",
+        v.len(), f.len(), m.stats.splits, m.stats.rejected_labellings, m.stats.sphere_steps,
+        all.area_ratio.q01, all.area_ratio.q50, all.area_ratio.q99,
+        all.conformal.q50, all.conformal.q99, all.conformal.max,
+        fr.iter().cloned().fold(1.0, f64::min), fr.iter().cloned().fold(0.0, f64::max)
+    );
+}
+
+// One test per surface; spot and the hole-filled bunny join once surface intake is merged.
+#[test]
+fn bijective_on_nefertiti() {
+    check_surface("nefertiti");
+}
+#[test]
+fn bijective_on_fandisk() {
+    check_surface("fandisk");
+}
+#[test]
+fn bijective_on_ellipsoid_10_1_1() {
+    check_surface("ellipsoid");
+}
+#[test]
+fn bijective_on_bumpy_sphere() {
+    check_surface("bumpy");
+}
+// Open: neither the sphere labelling (the flow must stop early on this shape) nor central
+// projection yields a valid decomposition of the bent tube yet (NOTES-param.md). The contract
+// still holds: a typed error, never a folded map.
+#[test]
+fn c_tube_is_bijective_or_refused() {
+    let (v, f) = synthetic("ctube", 4);
+    match parameterize(&v, &f, &ParamOptions::default()) {
+        Ok(m) => assert!(m.is_bijective()),
+        Err(e) => assert!(matches!(e, MeccanoError::ParameterizationFailed(_)), "{e}"),
+    }
+}
+#[test]
+#[ignore = "open: no valid six-patch decomposition of the C-tube yet"]
+fn bijective_on_c_tube() {
+    check_surface("ctube");
+}
+#[test]
+fn bijective_on_dumbbell() {
+    check_surface("dumbbell");
+}
+
+#[test]
+fn no_dividing_edge_survives() {
+    let (v, f) = synthetic("bumpy", 3);
+    let m = parameterize(&v, &f, &ParamOptions::default()).unwrap();
+    // Every image triangle has an interior point or spans a corner: none has its three
+    // vertices on one side of the square.
+    for (t, tri) in m.f.iter().enumerate() {
+        let st = tri.map(|i| cube::to_face(m.label[t], m.uvw[i as usize]));
+        for k in 0..2 {
+            for side in [0.0, 1.0] {
+                assert!(!st.iter().all(|p| p[k] == side), "triangle {t} lies on one side of its square");
+            }
+        }
+    }
+}
+
+#[test]
+fn validation_catches_a_fold() {
+    let (v, f) = synthetic("bumpy", 3);
+    let m = parameterize(&v, &f, &ParamOptions::default()).unwrap();
+    let he = topology::HalfEdges::new(m.v.len(), &m.f).unwrap();
+    // Move one interior vertex of a patch across its neighbours.
+    let interior = (0..m.v.len()).find(|&i| {
+        let q = m.uvw[i];
+        q.iter().filter(|&&c| c == 0.0 || c == 1.0).count() == 1
+    }).unwrap();
+    let mut uvw = m.uvw.clone();
+    let face = (0..6u8).find(|&fc| uvw[interior][cube::axis(fc)] == cube::side(fc) as f64).unwrap();
+    let st = cube::to_face(face, uvw[interior]);
+    uvw[interior] = cube::from_face(face, [1.0 - st[0], 1.0 - st[1]]);
+    let checks = validate::validate(&m.f, &m.label, &uvw, &he);
+    assert!(!checks[face as usize].is_bijective());
+    assert!(checks[face as usize].flipped > 0);
+    // A vertex pushed off the square breaks the boundary or the orientation test too.
+    let mut uvw = m.uvw.clone();
+    let b = m.corners[0];
+    uvw[b as usize] = [0.5, 0.0, 0.0];
+    let checks = validate::validate(&m.f, &m.label, &uvw, &he);
+    assert!(checks.iter().any(|c| !c.is_bijective()));
+}
+
+#[test]
+fn user_cube_and_off_cube_points() {
+    let (v, f) = synthetic("bumpy", 3);
+    let opts = ParamOptions { cube: CubePlacement { center: Some([1.0, 2.0, 3.0]), edge: Some(4.0) }, ..Default::default() };
+    let m = parameterize(&v, &f, &opts).unwrap();
+    assert_eq!(m.origin, [-1.0, 0.0, 1.0]);
+    let p = m.cube_points();
+    assert!(p.iter().all(|q| q.iter().zip(m.origin).all(|(&c, o)| c >= o && c <= o + 4.0)));
+    let err = m.pi(&[[-1.0, 0.5, 2.0], [1.0, 2.0, 3.0]]).unwrap_err();
+    assert!(matches!(err, MeccanoError::PointOffCube { index: 1, .. }), "{err}");
+}
+
+#[test]
+fn bad_surfaces_are_refused() {
+    let (v, mut f) = synthetic("bumpy", 3);
+    f.pop();
+    assert!(matches!(parameterize(&v, &f, &ParamOptions::default()), Err(MeccanoError::InvalidInput(m)) if m.contains("not closed")));
+}

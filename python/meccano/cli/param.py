@@ -1,0 +1,58 @@
+"""``meccano param SURFACE``: map a closed genus-0 surface one-to-one onto a cube's boundary."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def add_parser(sub):
+    p = sub.add_parser("param", help="map a genus-0 surface one-to-one onto the cube boundary (Pi)")
+    p.add_argument("surface", help="closed triangle surface (.obj, .stl, .ply, .off, ... anything meshio reads)")
+    p.add_argument("--png", help="write the six faces unfolded with the image triangulation")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--center", type=float, nargs=3, metavar=("X", "Y", "Z"), help="cube centre (default: volume centroid)")
+    p.add_argument("--edge", type=float, help="cube edge length (default: cube root of the volume)")
+    p.set_defaults(run=run)
+
+
+def read_surface(path):
+    """Triangles of a surface file (meshio), as (V #V by 3, F #F by 3)."""
+    import meshio
+
+    from ..io import MeshReadError
+
+    path = Path(path)
+    if not path.is_file():
+        raise MeshReadError(f"{path}: no such file")
+    try:
+        m = meshio.read(path)
+    except Exception as e:
+        raise MeshReadError(f"{path}: cannot read as a mesh ({type(e).__name__}: {e})") from None
+    tris = [c.data for c in m.cells if c.type == "triangle"]
+    if not tris:
+        raise MeshReadError(f"{path}: no triangles in this file")
+    return np.asarray(m.points, dtype=np.float64)[:, :3], np.vstack(tris).astype(np.int64)
+
+
+def run(args) -> int:
+    from ..param import cube_map, format_distortion_table, plot_unfolded
+
+    v, f = read_surface(args.surface)
+    t = time.perf_counter()
+    cmap = cube_map(v, f, center=args.center, edge=args.edge)
+    seconds = time.perf_counter() - t
+    rep = cmap.report()
+    rep["seconds"] = seconds
+    if args.png:
+        plot_unfolded(cmap, args.png, title=f"{Path(args.surface).name}: {len(f)} triangles, bijective={rep['bijective']}")
+    if args.json:
+        print(json.dumps(rep))
+    else:
+        s = rep["stats"]
+        print(f"{args.surface}: {rep['vertices']} vertices, {rep['triangles']} triangles after {s['splits']} edge splits; "
+              f"bijective: {rep['bijective']} ({seconds:.2f} s)")
+        print(format_distortion_table(rep["distortion"]))
+    return 0
