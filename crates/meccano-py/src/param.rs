@@ -124,7 +124,7 @@ impl PyCubeMap {
         d.set_item("splits", s.splits)?;
         d.set_item("rejected_labellings", s.rejected_labellings)?;
         d.set_item("central_labelling", s.central_labelling)?;
-        d.set_item("uniform_fallback", s.uniform_fallback.clone())?;
+        d.set_item("uniform_fallback", s.uniform_fallback.iter().map(|&x| x as u32).collect::<Vec<_>>())?;
         d.set_item("seconds_sphere", s.seconds_sphere)?;
         d.set_item("seconds_patches", s.seconds_patches)?;
         d.set_item("seconds_solve", s.seconds_solve)?;

@@ -11,9 +11,10 @@ use super::cube::{self, Face};
 use super::patches::Decomposition;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::{norm, sub, Point3};
-use faer::linalg::solvers::Solve;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::Mat;
+use faer::{Conj, Mat, Par};
 use rayon::prelude::*;
 
 /// Convex-combination weights.
@@ -139,9 +140,19 @@ pub fn solve_patch(d: &Decomposition, uvw: &[Point3], face: Face, weights: Weigh
     }
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
         .map_err(|e| MeccanoError::InvalidInput(format!("patch {face}: cannot assemble the system ({e:?})")))?;
-    let lu = a.sp_lu().map_err(|e| MeccanoError::InvalidInput(format!("patch {face}: sparse LU failed ({e:?})")))?;
+    // Sequential inside each patch: the six patches already run in parallel.
+    let par = Par::Seq;
+    let lu_err = |e: String| MeccanoError::InvalidInput(format!("patch {face}: sparse LU failed ({e})"));
+    let symbolic = factorize_symbolic_lu(a.symbolic(), Default::default()).map_err(|e| lu_err(format!("{e:?}")))?;
+    let mut numeric = NumericLu::new();
+    let mut buf = MemBuffer::new(symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default()));
+    let lu: LuRef<'_, usize, f64> = symbolic
+        .factorize_numeric_lu(&mut numeric, a.as_ref(), par, MemStack::new(&mut buf), Default::default())
+        .map_err(|e| lu_err(format!("{e:?}")))?;
+    let mut buf = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(2, par));
+    let mut solve = |m: &mut Mat<f64>| lu.solve_in_place_with_conj(Conj::No, m.as_mut(), par, MemStack::new(&mut buf));
     let mut x = rhs.clone();
-    lu.solve_in_place(x.as_mut());
+    solve(&mut x);
     // One step of iterative refinement: r = b - A x, x += A^{-1} r.
     let mut r = rhs;
     for t in &triplets {
@@ -149,7 +160,7 @@ pub fn solve_patch(d: &Decomposition, uvw: &[Point3], face: Face, weights: Weigh
             r[(t.row, c)] -= t.val * x[(t.col, c)];
         }
     }
-    lu.solve_in_place(r.as_mut());
+    solve(&mut r);
     Ok(interior
         .iter()
         .enumerate()

@@ -6,10 +6,14 @@
 use super::topology::signed_volume;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::{cross, dot, norm, sub, Point3};
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymbolicCholesky};
 use faer::sparse::{Pair, SparseColMat, SymbolicSparseColMat};
-use faer::{Mat, Side};
+use faer::{Conj, Mat, Par, Side};
+
+// Sequential factorizations: on a loaded 2-core machine faer's parallel sparse kernels were
+// measured 3-6x slower than sequential ones for these mesh-sized systems.
+const PAR: Par = Par::Seq;
 
 /// Settings of the flow. The time step is relative to a surface rescaled to unit area.
 #[derive(Debug, Clone, Copy)]
@@ -67,7 +71,8 @@ pub fn conformal_sphere(v: &[Point3], f: &[[u32; 3]], opts: &SphereOptions) -> R
     }
     let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
         .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: cannot build the Laplacian ({e:?})")))?;
-    let mut llt_symbolic: Option<SymbolicLlt<usize>> = None;
+    let mut llt_symbolic: Option<SymbolicCholesky<usize>> = None;
+    let mut l_vals: Vec<f64> = Vec::new();
     let mut vals = vec![0.0; idx.len()];
     let dt = opts.time_step;
     let (mut steps, mut roundness) = (0, radius_spread(&x));
@@ -78,20 +83,20 @@ pub fn conformal_sphere(v: &[Point3], f: &[[u32; 3]], opts: &SphereOptions) -> R
         }
         let a = SparseColMat::new_from_argsort(symbolic.clone(), &argsort, &vals)
             .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: {e:?}")))?;
-        let sym = match &llt_symbolic {
-            Some(s) => s.clone(),
-            None => {
-                let s = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-                    .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: symbolic Cholesky failed ({e:?})")))?;
-                llt_symbolic = Some(s.clone());
-                s
-            }
-        };
-        let llt = Llt::try_new_with_symbolic(sym, a.as_ref(), Side::Lower).map_err(|e| {
-            MeccanoError::InvalidInput(format!("sphere flow: the system is not positive definite at step {steps} ({e:?})"))
-        })?;
+        if llt_symbolic.is_none() {
+            let s = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, Default::default(), Default::default())
+                .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: symbolic Cholesky failed ({e:?})")))?;
+            l_vals = vec![0.0; s.len_val()];
+            llt_symbolic = Some(s);
+        }
+        let sym = llt_symbolic.as_ref().expect("set above");
+        let mut buf = MemBuffer::new(sym.factorize_numeric_llt_scratch::<f64>(PAR, Default::default()));
+        let llt = sym
+            .factorize_numeric_llt::<f64>(&mut l_vals, a.as_ref(), Side::Lower, Default::default(), PAR, MemStack::new(&mut buf), Default::default())
+            .map_err(|e| MeccanoError::InvalidInput(format!("sphere flow: the system is not positive definite at step {steps} ({e:?})")))?;
         let mut rhs = Mat::from_fn(n, 3, |i, c| mass[i] * x[i][c]);
-        llt.solve_in_place(rhs.as_mut());
+        let mut buf = MemBuffer::new(sym.solve_in_place_scratch::<f64>(3, PAR));
+        llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), PAR, MemStack::new(&mut buf));
         let mut y: Vec<Point3> = (0..n).map(|i| [rhs[(i, 0)], rhs[(i, 1)], rhs[(i, 2)]]).collect();
         if !y.iter().all(|p| p.iter().all(|c| c.is_finite())) {
             return Err(MeccanoError::InvalidInput(format!("sphere flow diverged at step {steps}")));
