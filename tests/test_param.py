@@ -71,7 +71,7 @@ def read(name):
     return synthetic(name)
 
 
-SURFACES = ["nefertiti", "fandisk", "ellipsoid", "bumpy", "dumbbell"]
+SURFACES = ["nefertiti", "fandisk", "ellipsoid", "bumpy", "dumbbell", "ctube"]
 
 
 @pytest.fixture(scope="module", params=SURFACES)
@@ -154,17 +154,6 @@ def test_bad_surfaces_raise_typed_errors():
         cube_map(v, np.vstack([f, [[0, 1, len(v)]]]))
 
 
-def test_c_tube_is_bijective_or_refused():
-    # Open case (NOTES-param.md): a typed error is acceptable, a folded map is not.
-    v, f = synthetic("ctube")
-    try:
-        cm = cube_map(v, f)
-    except meccano.MeccanoError as e:
-        assert "parameterization failed" in str(e)
-    else:
-        assert cm.is_bijective()
-
-
 def test_cli_writes_png_and_json(tmp_path, capsys):
     import json
 
@@ -175,3 +164,22 @@ def test_cli_writes_png_and_json(tmp_path, capsys):
     rep = json.loads(capsys.readouterr().out)
     assert rep["bijective"] and len(rep["distortion"]["patches"]) == 6
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+from hypothesis import given, settings, strategies as st
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.sampled_from(["bumpy", "dumbbell", "ctube", "ellipsoid"]),
+       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda q: sum(x * x for x in q) > 0.1))
+def test_bijective_under_any_rotation(name, quat):
+    # The input's orientation must not matter: rotate the surface, the map stays one-to-one.
+    w, x, y, z = np.array(quat) / np.linalg.norm(quat)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    v, f = synthetic(name, 3)
+    cm = cube_map(v @ r.T, f)
+    assert cm.is_bijective()
+    back, _ = cm.pi(cm.vertex_cube_points)
+    assert np.max(np.linalg.norm(back - v @ r.T, axis=1)) <= 1e-9 * np.linalg.norm(np.ptp(v, axis=0))

@@ -123,7 +123,7 @@ impl PyCubeMap {
         d.set_item("sphere_flipped", s.sphere_flipped)?;
         d.set_item("splits", s.splits)?;
         d.set_item("rejected_labellings", s.rejected_labellings)?;
-        d.set_item("central_labelling", s.central_labelling)?;
+        d.set_item("labelling", s.labelling)?;
         d.set_item("uniform_fallback", s.uniform_fallback.iter().map(|&x| x as u32).collect::<Vec<_>>())?;
         d.set_item("seconds_sphere", s.seconds_sphere)?;
         d.set_item("seconds_patches", s.seconds_patches)?;

@@ -33,11 +33,49 @@ pub struct CubePlacement {
     pub edge: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+/// Where the six patches come from: the cube face hit by central projection of each triangle
+/// of a spherical (or radial) image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Labelling {
+    /// Conformalized mean curvature flow (rounded shape; must stop early on elongated shapes).
+    Flow,
+    /// Directions from the volume centroid (the paper's reading; fine for star-shaped solids).
+    Central,
+    /// Tutte embedding into one removed triangle + inverse stereographic projection:
+    /// one-to-one by construction, for shapes where the flow has to stop early.
+    TutteSphere,
+}
+
+impl Labelling {
+    pub fn name(self) -> &'static str {
+        match self {
+            Labelling::Flow => "flow",
+            Labelling::Central => "central",
+            Labelling::TutteSphere => "tutte-sphere",
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
 pub struct ParamOptions {
     pub sphere: sphere::SphereOptions,
     pub patches: patches::PatchOptions,
     pub cube: CubePlacement,
+    /// Labellings tried in order.
+    pub labellings: Vec<Labelling>,
+}
+
+impl Default for ParamOptions {
+    fn default() -> Self {
+        ParamOptions {
+            sphere: Default::default(),
+            patches: Default::default(),
+            cube: Default::default(),
+            // Measured (NOTES-param.md): the Tutte sphere is valid on every test surface, fastest,
+            // and lowest in conformal q99 on the real ones; the flow is second.
+            labellings: vec![Labelling::TutteSphere, Labelling::Flow, Labelling::Central],
+        }
+    }
 }
 
 /// How the construction went (for reports and tests).
@@ -50,10 +88,11 @@ pub struct ParamStats {
     pub splits: usize,
     /// Cube orientations whose labelling was rejected before the one used.
     pub rejected_labellings: usize,
-    /// Whether the patches came from central projection (the sphere labelling failed).
-    pub central_labelling: bool,
+    /// The labelling that gave the patches (see [`Labelling`]).
+    pub labelling: &'static str,
     /// Patches that needed the uniform-weight fallback to be one-to-one.
     pub uniform_fallback: Vec<Face>,
+    /// Time spent computing spherical (or radial) images, over all labellings tried.
     pub seconds_sphere: f64,
     pub seconds_patches: f64,
     pub seconds_solve: f64,
@@ -94,27 +133,39 @@ pub struct CubeMap {
 pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result<CubeMap> {
     let he = topology::check_genus0_surface(v, f)?;
     let mut stats = ParamStats::default();
-    let t0 = Instant::now();
-    let s = sphere::conformal_sphere(v, f, &opts.sphere)?;
-    stats.sphere_steps = s.steps;
-    stats.sphere_roundness = s.roundness;
-    stats.sphere_mirrored = s.mirrored;
-    stats.sphere_flipped = s.flipped;
-    stats.seconds_sphere = t0.elapsed().as_secs_f64();
-
+    // Labellings in order until one gives a valid decomposition (each tries 65 orientations).
     let t1 = Instant::now();
-    // Fallback labelling: central projection from the volume centroid (the paper's reading
-    // of "project onto the cube"); it helps where the flow had to stop early.
-    let mut d = match patches::decompose(v, f, &he, &s.points, &opts.patches) {
-        Ok(d) => d,
-        Err(sphere_err) => {
-            let c = volume_centroid(v, f);
-            let dirs: Vec<Point3> = v.iter().map(|p| crate::geometry::sub(*p, c)).collect();
-            stats.central_labelling = true;
-            patches::decompose(v, f, &he, &dirs, &opts.patches).map_err(|e| {
-                MeccanoError::ParameterizationFailed(format!("sphere labelling: {sphere_err}; central labelling: {e}"))
-            })?
+    let mut errors = Vec::new();
+    let mut found = None;
+    for &lab in &opts.labellings {
+        let t0 = Instant::now();
+        let dirs = match lab {
+            Labelling::Flow => {
+                let s = sphere::conformal_sphere(v, f, &opts.sphere)?;
+                stats.sphere_steps = s.steps;
+                stats.sphere_roundness = s.roundness;
+                stats.sphere_mirrored = s.mirrored;
+                stats.sphere_flipped = s.flipped;
+                s.points
+            }
+            Labelling::Central => {
+                let c = volume_centroid(v, f);
+                v.iter().map(|p| crate::geometry::sub(*p, c)).collect()
+            }
+            Labelling::TutteSphere => sphere::tutte_sphere(v, f)?,
+        };
+        stats.seconds_sphere += t0.elapsed().as_secs_f64();
+        match patches::decompose(v, f, &he, &dirs, &opts.patches) {
+            Ok(d) => {
+                stats.labelling = lab.name();
+                found = Some(d);
+                break;
+            }
+            Err(e) => errors.push(format!("{}: {e}", lab.name())),
         }
+    }
+    let Some(mut d) = found else {
+        return Err(MeccanoError::ParameterizationFailed(format!("no labelling gave six valid patches ({})", errors.join("; "))));
     };
     stats.seconds_patches = t1.elapsed().as_secs_f64();
     stats.splits = d.splits;

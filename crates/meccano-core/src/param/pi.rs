@@ -16,6 +16,8 @@ struct ParamTri {
     o: [f64; 2],
     inv: [[f64; 2]; 2],
     verts: [u32; 3],
+    /// Triangle id in the refined triangle list.
+    id: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -27,10 +29,9 @@ enum Node {
 #[derive(Debug, Clone)]
 struct FaceIndex {
     tris: Vec<ParamTri>,
-    /// Triangle id (into the refined triangle list) of each entry of `tris`.
-    ids: Vec<u32>,
     nodes: Vec<Node>,
-    items: Vec<u32>,
+    /// Leaf contents, copied in leaf order so a query reads one contiguous run.
+    items: Vec<ParamTri>,
 }
 
 /// Point location over the six faces.
@@ -51,7 +52,6 @@ impl PiIndex {
             .into_par_iter()
             .map(|face| {
                 let mut tris = Vec::new();
-                let mut ids = Vec::new();
                 for (t, tri) in f.iter().enumerate() {
                     if label[t] != face {
                         continue;
@@ -60,8 +60,7 @@ impl PiIndex {
                     let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
                     let det = e1[0] * e2[1] - e1[1] * e2[0];
                     let inv = [[e2[1] / det, -e2[0] / det], [-e1[1] / det, e1[0] / det]];
-                    tris.push(ParamTri { o: a, inv, verts: *tri });
-                    ids.push(t as u32);
+                    tris.push(ParamTri { o: a, inv, verts: *tri, id: t as u32 });
                 }
                 let boxes: Vec<[f64; 4]> = f
                     .iter()
@@ -77,7 +76,7 @@ impl PiIndex {
                         ]
                     })
                     .collect();
-                let mut fi = FaceIndex { tris, ids, nodes: vec![Node::Leaf { start: 0, len: 0 }], items: Vec::new() };
+                let mut fi = FaceIndex { tris, nodes: vec![Node::Leaf { start: 0, len: 0 }], items: Vec::new() };
                 let all: Vec<u32> = (0..boxes.len() as u32).collect();
                 build(&mut fi, &boxes, 0, all, [0.0, 0.0, 1.0], 0);
                 fi
@@ -98,16 +97,16 @@ impl PiIndex {
                     node = fi.nodes[(first + cell(st[1], y0) * r + cell(st[0], x0)) as usize];
                 }
                 Node::Leaf { start, len } => {
+                    let run = &fi.items[start as usize..(start + len) as usize];
                     let mut best = (f64::NEG_INFINITY, 0usize, [0.0; 3]);
-                    for &k in &fi.items[start as usize..(start + len) as usize] {
-                        let t = &fi.tris[k as usize];
+                    for (k, t) in run.iter().enumerate() {
                         let (dx, dy) = (st[0] - t.o[0], st[1] - t.o[1]);
                         let l1 = t.inv[0][0] * dx + t.inv[0][1] * dy;
                         let l2 = t.inv[1][0] * dx + t.inv[1][1] * dy;
                         let l = [1.0 - l1 - l2, l1, l2];
                         let m = l[0].min(l[1]).min(l[2]);
                         if m > best.0 {
-                            best = (m, k as usize, l);
+                            best = (m, k, l);
                             if m >= 0.0 {
                                 break;
                             }
@@ -120,7 +119,7 @@ impl PiIndex {
                         let s = l[0] + l[1] + l[2];
                         l = l.map(|x| x / s);
                     }
-                    return (fi.ids[k], fi.tris[k].verts, l);
+                    return (run[k].id, run[k].verts, l);
                 }
             }
         }
@@ -132,7 +131,7 @@ fn build(fi: &mut FaceIndex, boxes: &[[f64; 4]], at: usize, items: Vec<u32>, sq:
     let [x0, y0, w] = sq;
     if items.len() <= LEAF || depth >= MAX_DEPTH {
         fi.nodes[at] = Node::Leaf { start: fi.items.len() as u32, len: items.len() as u32 };
-        fi.items.extend(items);
+        fi.items.extend(items.iter().map(|&k| fi.tris[k as usize]));
         return;
     }
     let r = ((items.len() as f64 / 2.0).sqrt().ceil() as usize).clamp(2, 2048);
@@ -151,7 +150,7 @@ fn build(fi: &mut FaceIndex, boxes: &[[f64; 4]], at: usize, items: Vec<u32>, sq:
     let most = cells.iter().map(|c| c.len()).max().unwrap_or(0);
     if most == items.len() && depth > 0 {
         fi.nodes[at] = Node::Leaf { start: fi.items.len() as u32, len: items.len() as u32 };
-        fi.items.extend(items);
+        fi.items.extend(items.iter().map(|&k| fi.tris[k as usize]));
         return;
     }
     let first = fi.nodes.len();

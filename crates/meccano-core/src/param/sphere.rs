@@ -210,3 +210,80 @@ fn mobius_center(p: &mut [Point3], w: &[f64]) {
         }
     }
 }
+
+/// A spherical embedding that is one-to-one by construction, for shapes where the flow has to
+/// stop early: remove one triangle, map the rest by Tutte's embedding with mean value weights
+/// into that triangle (Floater: one-to-one, the boundary being convex), lift the plane onto
+/// the sphere by inverse stereographic projection, then Möbius-centre by surface area.
+/// Inputs: V #V by 3, F #F by 3 (closed genus 0). Output: #V unit vectors.
+pub fn tutte_sphere(v: &[Point3], f: &[[u32; 3]]) -> Result<Vec<Point3>> {
+    let n = v.len();
+    // The removed triangle: the largest, so the cap at infinity is well shaped.
+    let t0 = (0..f.len()).max_by(|&a, &b| tri_area(v, &f[a]).total_cmp(&tri_area(v, &f[b]))).unwrap_or(0);
+    let fixed = f[t0];
+    let mut plane = vec![[f64::NAN; 2]; n];
+    for (k, &i) in fixed.iter().enumerate() {
+        // Clockwise, so the rest of the surface (seen from outside) lies counter-clockwise inside.
+        let a = -(k as f64) * std::f64::consts::TAU / 3.0;
+        plane[i as usize] = [a.cos(), a.sin()];
+    }
+    let mut local = vec![usize::MAX; n];
+    let mut free = Vec::with_capacity(n);
+    for i in 0..n {
+        if !fixed.contains(&(i as u32)) {
+            local[i] = free.len();
+            free.push(i);
+        }
+    }
+    let m = free.len();
+    let mut row_sum = vec![0.0; m];
+    let mut entries: Vec<(usize, usize, f64)> = Vec::with_capacity(6 * f.len());
+    for (t, tri) in f.iter().enumerate() {
+        if t == t0 {
+            continue;
+        }
+        for k in 0..3 {
+            let i = tri[k] as usize;
+            if local[i] == usize::MAX {
+                continue;
+            }
+            let (j, o) = (tri[(k + 1) % 3] as usize, tri[(k + 2) % 3] as usize);
+            let (a, b) = (sub(v[j], v[i]), sub(v[o], v[i]));
+            let th = super::mean_value::tan_half_angle(a, b);
+            let (wj, wo) = (th / norm(a), th / norm(b));
+            row_sum[local[i]] += wj + wo;
+            entries.push((local[i], j, wj));
+            entries.push((local[i], o, wo));
+        }
+    }
+    let mut triplets: Vec<faer::sparse::Triplet<usize, usize, f64>> = (0..m).map(|i| faer::sparse::Triplet::new(i, i, 1.0)).collect();
+    let mut rhs = Mat::<f64>::zeros(m, 2);
+    for &(i, j, w) in &entries {
+        let lam = w / row_sum[i];
+        if local[j] == usize::MAX {
+            rhs[(i, 0)] += lam * plane[j][0];
+            rhs[(i, 1)] += lam * plane[j][1];
+        } else {
+            triplets.push(faer::sparse::Triplet::new(i, local[j], -lam));
+        }
+    }
+    let x = super::mean_value::sparse_lu_solve(m, &triplets, rhs).map_err(|e| MeccanoError::InvalidInput(format!("Tutte sphere: {e}")))?;
+    for (k, &i) in free.iter().enumerate() {
+        plane[i] = [x[(k, 0)], x[(k, 1)]];
+    }
+    // Inverse stereographic projection from the north pole.
+    let mut points: Vec<Point3> = plane
+        .iter()
+        .map(|&[a, b]| {
+            let r2 = a * a + b * b;
+            [2.0 * a / (r2 + 1.0), 2.0 * b / (r2 + 1.0), (r2 - 1.0) / (r2 + 1.0)]
+        })
+        .collect();
+    if signed_volume(&points, f) < 0.0 {
+        for p in &mut points {
+            p[0] = -p[0];
+        }
+    }
+    mobius_center(&mut points, &vertex_areas(v, f));
+    Ok(points)
+}

@@ -74,8 +74,8 @@ fn check_surface(name: &str) {
     let all = d.last().unwrap();
     let fr: Vec<f64> = d[..6].iter().map(|x| x.area_fraction).collect();
     println!(
-        "{name:10} V={:6} F={:6} splits={:4} rejected={} steps={:3} t={secs:.2}s | area ratio q01/q50/q99 {:.2e}/{:.2}/{:.2} | conformal q50/q99/max {:.2}/{:.2}/{:.2e} | patch area min/max {:.3}/{:.3}",
-        v.len(), f.len(), m.stats.splits, m.stats.rejected_labellings, m.stats.sphere_steps,
+        "{name:10} V={:6} F={:6} splits={:4} rejected={} labelling={} t={secs:.2}s | area ratio q01/q50/q99 {:.2e}/{:.2}/{:.2} | conformal q50/q99/max {:.2}/{:.2}/{:.2e} | patch area min/max {:.3}/{:.3}",
+        v.len(), f.len(), m.stats.splits, m.stats.rejected_labellings, m.stats.labelling,
         all.area_ratio.q01, all.area_ratio.q50, all.area_ratio.q99,
         all.conformal.q50, all.conformal.q99, all.conformal.max,
         fr.iter().cloned().fold(1.0, f64::min), fr.iter().cloned().fold(0.0, f64::max)
@@ -99,25 +99,22 @@ fn bijective_on_ellipsoid_10_1_1() {
 fn bijective_on_bumpy_sphere() {
     check_surface("bumpy");
 }
-// Open: neither the sphere labelling (the flow must stop early on this shape) nor central
-// projection yields a valid decomposition of the bent tube yet (NOTES-param.md). The contract
-// still holds: a typed error, never a folded map.
 #[test]
-fn c_tube_is_bijective_or_refused() {
-    let (v, f) = synthetic("ctube", 4);
-    match parameterize(&v, &f, &ParamOptions::default()) {
-        Ok(m) => assert!(m.is_bijective()),
-        Err(e) => assert!(matches!(e, MeccanoError::ParameterizationFailed(_)), "{e}"),
-    }
-}
-#[test]
-#[ignore = "open: no valid six-patch decomposition of the C-tube yet"]
 fn bijective_on_c_tube() {
     check_surface("ctube");
 }
 #[test]
 fn bijective_on_dumbbell() {
     check_surface("dumbbell");
+}
+
+#[test]
+fn every_labelling_is_bijective_where_it_applies() {
+    let (v, f) = synthetic("bumpy", 3);
+    for lab in [Labelling::Flow, Labelling::Central, Labelling::TutteSphere] {
+        let m = parameterize(&v, &f, &ParamOptions { labellings: vec![lab], ..Default::default() }).unwrap();
+        assert!(m.is_bijective() && m.stats.labelling == lab.name());
+    }
 }
 
 #[test]
