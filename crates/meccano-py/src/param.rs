@@ -64,7 +64,11 @@ impl PyCubeMap {
     }
     /// Pi: cube-boundary points (#P by 3) -> (surface points #P by 3, input triangle ids #P).
     fn pi<'py>(&self, py: Python<'py>, pts: PyReadonlyArray2<'py, f64>) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<i64>>)> {
-        let q = points(&pts, "points")?;
+        // Contiguous input (what the Python wrapper passes) is read without a per-row walk.
+        let q: Vec<[f64; 3]> = match pts.as_slice() {
+            Ok(flat) if pts.as_array().ncols() == 3 => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            _ => points(&pts, "points")?,
+        };
         let (x, t) = py.detach(|| self.inner.pi(&q)).map_err(core_err)?;
         let n = x.len();
         Ok((arr2(py, n, 3, flat(&x)), t.into_iter().map(|i| i as i64).collect::<Vec<_>>().into_pyarray(py)))
