@@ -63,7 +63,24 @@ def synthetic(name, n=4):
     return outward(v, f)
 
 
+def read_obj_merged(path):
+    """Plain OBJ reader that merges coincident vertices (spot's UV seams); a stand-in until
+    surface intake (meccano.read_surface) is merged."""
+    v, f = [], []
+    for line in open(path):
+        w = line.split()
+        if w and w[0] == "v":
+            v.append([float(x) for x in w[1:4]])
+        elif w and w[0] == "f":
+            idx = [int(x.split("/")[0]) - 1 for x in w[1:]]
+            f += [[idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1)]
+    v, inv = np.unique(np.array(v), axis=0, return_inverse=True)
+    return v, inv.reshape(-1)[np.array(f)]
+
+
 def read(name):
+    if name == "spot":
+        return read_obj_merged(DATA / "spot.obj")
     if name in ("nefertiti", "fandisk"):
         import meshio
         m = meshio.read(DATA / f"{name}.obj")
@@ -71,7 +88,7 @@ def read(name):
     return synthetic(name)
 
 
-SURFACES = ["nefertiti", "fandisk", "ellipsoid", "bumpy", "dumbbell", "ctube"]
+SURFACES = ["nefertiti", "fandisk", "spot", "ellipsoid", "bumpy", "dumbbell", "ctube"]
 
 
 @pytest.fixture(scope="module", params=SURFACES)
