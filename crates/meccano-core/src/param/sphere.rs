@@ -284,6 +284,51 @@ pub fn tutte_sphere(v: &[Point3], f: &[[u32; 3]]) -> Result<Vec<Point3>> {
             p[0] = -p[0];
         }
     }
-    mobius_center(&mut points, &vertex_areas(v, f));
+    let w = vertex_areas(v, f);
+    mobius_center(&mut points, &w);
+    align_to_shape(&mut points, v, &w);
     Ok(points)
+}
+
+/// Rotates sphere points p (#V) to best match the directions of the vertices V (#V by 3) from
+/// their area-weighted centroid (weighted Kabsch), so the cube's faces land on the solid's
+/// own +-x, +-y, +-z sides: the embedding itself fixes no orientation.
+fn align_to_shape(p: &mut [Point3], v: &[Point3], w: &[f64]) {
+    let total: f64 = w.iter().sum();
+    let mut c = [0.0; 3];
+    for (q, wi) in v.iter().zip(w) {
+        for k in 0..3 {
+            c[k] += wi * q[k] / total;
+        }
+    }
+    // H = sum w_i s_i d_i^T; the rotation is V U^T of its SVD H = U S V^T.
+    let mut h = Mat::<f64>::zeros(3, 3);
+    for ((s, q), wi) in p.iter().zip(v).zip(w) {
+        let d = unit(sub(*q, c));
+        for a in 0..3 {
+            for b in 0..3 {
+                h[(a, b)] += wi * s[a] * d[b];
+            }
+        }
+    }
+    let Ok(svd) = h.svd() else { return };
+    let (u, vv) = (svd.U(), svd.V());
+    let mut r = [[0.0; 3]; 3];
+    let det_uv = {
+        let m = |x: faer::MatRef<'_, f64>| {
+            x[(0, 0)] * (x[(1, 1)] * x[(2, 2)] - x[(1, 2)] * x[(2, 1)]) - x[(0, 1)] * (x[(1, 0)] * x[(2, 2)] - x[(1, 2)] * x[(2, 0)])
+                + x[(0, 2)] * (x[(1, 0)] * x[(2, 1)] - x[(1, 1)] * x[(2, 0)])
+        };
+        m(u) * m(vv)
+    };
+    // A reflection would mirror the sphere: flip the weakest direction instead.
+    let sign = [1.0, 1.0, if det_uv < 0.0 { -1.0 } else { 1.0 }];
+    for a in 0..3 {
+        for b in 0..3 {
+            r[a][b] = (0..3).map(|k| vv[(a, k)] * sign[k] * u[(b, k)]).sum();
+        }
+    }
+    for q in p.iter_mut() {
+        *q = [dot(r[0], *q), dot(r[1], *q), dot(r[2], *q)];
+    }
 }

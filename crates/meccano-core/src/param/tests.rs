@@ -146,7 +146,10 @@ fn validation_catches_a_fold() {
     let mut uvw = m.uvw.clone();
     let face = (0..6u8).find(|&fc| uvw[interior][cube::axis(fc)] == cube::side(fc) as f64).unwrap();
     let st = cube::to_face(face, uvw[interior]);
-    uvw[interior] = cube::from_face(face, [1.0 - st[0], 1.0 - st[1]]);
+    // Far outside its (small) star: the signed angles around it then sum to 0, not 2 pi, so
+    // some triangle of the star must turn negative.
+    let far = |x: f64| if x < 0.5 { 0.99 } else { 0.01 };
+    uvw[interior] = cube::from_face(face, [far(st[0]), far(st[1])]);
     let checks = validate::validate(&m.f, &m.label, &uvw, &he);
     assert!(!checks[face as usize].is_bijective());
     assert!(checks[face as usize].flipped > 0);
