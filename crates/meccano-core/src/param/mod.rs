@@ -71,8 +71,8 @@ impl Default for ParamOptions {
             sphere: Default::default(),
             patches: Default::default(),
             cube: Default::default(),
-            // Measured (NOTES-param.md): the Tutte sphere is valid on every test surface, fastest,
-            // and lowest in conformal q99 on the real ones; the flow is second.
+            // Measured (NOTES-param.md): the Tutte sphere is valid on every test surface and the
+            // fastest; the flow fails on the dumbbell and the C-tube.
             labellings: vec![Labelling::TutteSphere, Labelling::Flow, Labelling::Central],
         }
     }
