@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 mod bisection;
 mod convert;
 mod quality;
+mod param;
 mod sus;
 mod surface;
 
@@ -17,6 +18,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
     quality::register(m)?;
     bisection::register(m)?;
+    param::register(m)?;
     sus::register(m)?;
     surface::register(m)?;
     Ok(())
