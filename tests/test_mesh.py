@@ -1,5 +1,5 @@
-"""meccano.mesh and `meccano mesh` end to end on small star-shaped surfaces (the stand-in Pi
-is the ray from the volume centroid) and on the bundled real files for the rejections."""
+"""meccano.mesh and `meccano mesh` end to end on small synthetic surfaces (Pi from the cube
+parameterization) and on the bundled real files for the rejections."""
 from __future__ import annotations
 
 import hashlib
@@ -150,11 +150,6 @@ def test_bad_surfaces_are_rejected_before_any_work():
     rv, rf, _ = meccano.surface.read_surface_arrays(DATA / "rocker-arm.obj")
     with pytest.raises(GenusError):
         meccano.mesh(rv, rf)
-    # A dent through the centroid: not star-shaped, refused by the stand-in Pi with a reason.
-    w = v.copy()
-    w[f[0]] *= -0.2
-    with pytest.raises((meccano.MeccanoError, SurfaceError), match="star-shaped|intersect"):
-        meccano.mesh(w, f, min_level=3)
 
 
 def run_cli(*args, env=None):

@@ -6,13 +6,15 @@ from ._core import MeccanoError
 from . import io
 from .bisection import Polycube, RefinementForest
 from .quality import quality_report, tet_quality
+from .param import CubeMap, cube_map
 from .smooth import smooth
 from .mesh import MeshResult, mesh
 from .surface import Surface, SurfaceError, SurfaceReadError, check_surface, read_surface, write_surface
 
 __all__ = [
-    "MeccanoError", "Polycube", "RefinementForest", "Surface", "SurfaceError", "SurfaceReadError",
-    "check_surface", "quality_report", "read_surface", "smooth", "tet_quality", "write_surface",
+    "CubeMap", "MeccanoError", "Polycube", "RefinementForest", "Surface", "SurfaceError",
+    "SurfaceReadError", "check_surface", "cube_map", "quality_report", "read_surface", "smooth",
+    "tet_quality", "write_surface",
 ]
 __all__ += ["MeshResult", "mesh"]
 __version__ = "0.1.0"

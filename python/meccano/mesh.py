@@ -6,9 +6,9 @@ checks as ``meccano check``, before any work) -> cube meccano -> 6 Kuhn tetrahed
 refinement until d(T) <= eps on the boundary -> chord layer -> boundary nodes mapped by Pi ->
 harmonic relocation of inner nodes -> SUS with boundary nodes sliding on the surface.
 
-Pi: until the cube parameterization (issue 4) is merged, Pi is the ray from the surface's volume
-centroid, which is one-to-one exactly for surfaces star-shaped about it; other surfaces are
-refused with a typed error saying so.
+Pi is the cube parameterization of issue 4 (``meccano param``): six patches mapped onto the
+cube's faces, validated one-to-one; the cube is centred at the volume centroid with the solid's
+volume.
 """
 from __future__ import annotations
 

@@ -257,3 +257,20 @@ fn ray_cast_map_reproduces_the_analytic_map_on_its_triangulation_vertices() {
     let m = mesh_solid(&r, &v, &f, &MeshOptions { tolerance: Tolerance::Relative(2e-6), min_level: 6, ..MeshOptions::default() }, &mut |_, _, _| {}).unwrap();
     assert_eq!(m.report.quality.inverted, 0);
 }
+
+#[test]
+fn cube_parameterization_pi_meshes_a_triangulated_ellipsoid() {
+    use meccano_core::param::parameterize;
+    let b = bumpy();
+    let (v, f) = b.triangulate(12);
+    let map = parameterize(&v, &f, &Default::default()).unwrap();
+    let m = mesh_solid(&map, &v, &f, &MeshOptions { tolerance: Tolerance::Relative(1e-6), min_level: 6, ..MeshOptions::default() }, &mut |_, _, _| {});
+    match m {
+        Ok(m) => {
+            assert_eq!(m.report.quality.inverted, 0);
+            assert_eq!(all_boundary_counts(m.points.len(), &m.tets), (0, 0));
+            println!("param Pi: {} tets, min q1 {:.3} mean {:.3}", m.tets.len(), m.report.quality.q1.min, m.report.quality.q1.mean);
+        }
+        Err(e) => panic!("{e}"),
+    }
+}

@@ -8,6 +8,7 @@ mod bisection;
 mod convert;
 mod mesh;
 mod quality;
+mod param;
 mod sus;
 mod surface;
 
@@ -18,6 +19,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
     quality::register(m)?;
     bisection::register(m)?;
+    param::register(m)?;
     sus::register(m)?;
     surface::register(m)?;
     mesh::register(m)?;

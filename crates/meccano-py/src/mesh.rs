@@ -2,7 +2,7 @@
 
 use crate::convert::{core_err, flat, indices, points};
 use meccano_core::mesher::approximation::Tolerance;
-use meccano_core::mesher::boundary_map::RayCastMap;
+use meccano_core::param::parameterize;
 use meccano_core::mesher::pipeline::{mesh_solid, MeshOptions, DEFAULT_EPS_REL};
 use meccano_core::sus::StopReason;
 use numpy::ndarray::Array2;
@@ -40,7 +40,7 @@ fn mesh_surface<'py>(
     opts.sus.max_sweeps = max_sweeps;
     let out = py
         .detach(|| {
-            let map = RayCastMap::new(&v, &f)?;
+            let map = parameterize(&v, &f, &Default::default())?;
             mesh_solid(&map, &v, &f, &opts, &mut |stage, done, total| {
                 if let Some(cb) = &progress {
                     Python::attach(|py| {

@@ -237,3 +237,20 @@ impl BoundaryMap for RayCastMap {
         (self.center.map(|x| x - 0.5 * self.edge), self.edge)
     }
 }
+
+/// The cube parameterization's Pi (issue 4): unit-cube points go to the user's cube and
+/// through `CubeMap::pi`.
+impl BoundaryMap for crate::param::CubeMap {
+    fn map_point(&self, q: Point3) -> Result<Point3> {
+        Ok(self.map_points(&[q])?[0])
+    }
+
+    fn map_points(&self, q: &[Point3]) -> Result<Vec<Point3>> {
+        let user: Vec<Point3> = q.iter().map(|p| [0, 1, 2].map(|k| self.origin[k] + self.edge * p[k])).collect();
+        Ok(self.pi(&user)?.0)
+    }
+
+    fn cube(&self) -> (Point3, f64) {
+        (self.origin, self.edge)
+    }
+}
