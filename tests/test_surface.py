@@ -357,5 +357,19 @@ def test_truncated_and_corrupted_real_files_give_a_clean_error(tmp_path, real_fi
     _must_be_clean(p)
 
 
+@pytest.mark.timeout(20)
+@pytest.mark.parametrize("header", [b"ply\n", b"ply\nformat ascii 1.0\n", b"ply\nformat ascii 1.0\nelement vertex 3\n",
+                                    b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n\n\n"])
+def test_ply_cut_inside_its_header_is_an_error_not_a_hang(tmp_path, header):
+    # meshio's PLY header loop never ends at end of file; found by the fuzz test above.
+    p = tmp_path / "cut.ply"
+    p.write_bytes(header)
+    with pytest.raises(MeccanoError):
+        read_surface(p)
+    from meccano.io import read_tet_mesh
+    with pytest.raises(MeccanoError):
+        read_tet_mesh(p)
+
+
 def test_public_names():
     assert meccano.read_surface is read_surface and issubclass(meccano.SurfaceError, MeccanoError)

@@ -1,6 +1,7 @@
 """Reading and writing meshes (meshio underneath); outputs are written atomically."""
 from __future__ import annotations
 
+import io as _stdio
 import os
 import tempfile
 from pathlib import Path
@@ -30,23 +31,48 @@ def atomic_output(path, write):
         raise
 
 
+class _PlyHeaderGuard(_stdio.BytesIO):
+    """A PLY file in memory whose readline raises at end of file while the header is still open.
+
+    meshio's PLY reader skips blank lines in the header in a loop that never ends when the file
+    stops before ``end_header`` (a truncated download, say)."""
+
+    _in_header = True
+
+    def readline(self, *args):
+        line = super().readline(*args)
+        if self._in_header:
+            if not line:
+                raise EOFError("the file ends inside the PLY header (no end_header line)")
+            if line.strip() == b"end_header":
+                self._in_header = False
+        return line
+
+
+def read_ply(path):
+    """meshio's PLY reader on a header-guarded copy of the file (see _PlyHeaderGuard)."""
+    # meshio exports only read() for PLY, which opens the file itself.
+    from meshio.ply._ply import read_buffer
+
+    return read_buffer(_PlyHeaderGuard(Path(path).read_bytes()))
+
+
 def read_meshio(path):
     """meshio.read with every failure turned into a MeshReadError naming the file.
 
     meshio raises many exception types on malformed files, prints to stdout and, when no reader
     accepts a file, calls sys.exit; none of that may reach a user of meccano."""
     import contextlib
-    import io as _io
 
     import meshio
 
     path = Path(path)
     if not path.is_file():
         raise MeshReadError(f"{path}: no such file")
-    chatter = _io.StringIO()
+    chatter = _stdio.StringIO()
     try:
         with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
-            return meshio.read(path)
+            return read_ply(path) if path.suffix.lower() == ".ply" else meshio.read(path)
     except (Exception, SystemExit) as e:
         why = str(e) if not isinstance(e, SystemExit) else chatter.getvalue().strip().replace("\n", " ")
         raise MeshReadError(f"{path}: cannot read as a mesh ({why or type(e).__name__})") from None

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import _core
 from ._core import MeccanoError
-from .io import MeshReadError, atomic_output
+from .io import MeshReadError, atomic_output, read_ply
 
 SURFACE_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".vtk", ".vtu")
 DEFAULT_MERGE_TOLERANCE = 1e-7
@@ -217,7 +217,7 @@ def _read_with_meshio(path: Path):
 
     # The format's own reader, not meshio.read: on a ReadError meshio.read prints and calls
     # sys.exit(1) (meshio 5.3), which no caller can handle as an error.
-    reader = {".stl": meshio.stl.read, ".ply": meshio.ply.read, ".vtk": meshio.vtk.read,
+    reader = {".stl": meshio.stl.read, ".ply": read_ply, ".vtk": meshio.vtk.read,
               ".vtu": meshio.vtu.read}[path.suffix.lower()]
     try:
         with warnings.catch_warnings(), np.errstate(all="ignore"):

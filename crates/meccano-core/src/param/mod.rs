@@ -71,7 +71,7 @@ impl Default for ParamOptions {
             sphere: Default::default(),
             patches: Default::default(),
             cube: Default::default(),
-            // Measured (NOTES-param.md): the Tutte sphere is valid on every test surface and the
+            // Measured (docs/dev/parameterization.md): the Tutte sphere is valid on every test surface and the
             // fastest; the flow fails on the dumbbell and the C-tube.
             labellings: vec![Labelling::TutteSphere, Labelling::Flow, Labelling::Central],
         }
