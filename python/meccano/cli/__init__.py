@@ -7,8 +7,10 @@ import sys
 from .._core import MeccanoError
 from . import quality as quality_cmd
 from . import smooth as smooth_cmd
+from . import compare as compare_cmd
 
 COMMANDS = [quality_cmd, smooth_cmd]
+COMMANDS.append(compare_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,89 @@
+"""The catalogue of meshing methods a comparison runs: which peer, which module runs it, with
+which options, and what it promises about the input surface."""
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.util
+from dataclasses import dataclass, field
+
+PEERS = ("meccano", "tetgen", "netgen", "gmsh", "ftetwild")
+# The import name each peer needs, and the distribution whose version the report shows.
+REQUIRES = {"meccano": "meccano", "tetgen": "tetgen", "netgen": "netgen", "gmsh": "gmsh", "ftetwild": "pytetwild"}
+DISTRIBUTIONS = {"meccano": "meccano", "tetgen": "tetgen", "netgen": "netgen-mesher", "gmsh": "gmsh",
+                 "ftetwild": "pytetwild"}
+
+
+@dataclass(frozen=True)
+class Method:
+    """One way of meshing: ``module.mesh(vertices, faces, **options)`` run in a subprocess.
+
+    key: unique name (file names, JSON); peer: one of PEERS (what --peers selects);
+    label: the row name in the tables; keeps_surface: the method promises the input triangles
+    as its boundary (checked, and such methods are the ones fed meccano's boundary for Table 7);
+    smooth: SUS is applied to its mesh (the paper's Tables 5-6).
+    """
+    key: str
+    peer: str
+    label: str
+    module: str
+    options: dict = field(default_factory=dict)
+    keeps_surface: bool = True
+    smooth: bool = False
+    requires: str = ""
+
+    def import_name(self) -> str:
+        return self.requires or REQUIRES.get(self.peer, self.peer)
+
+    def available(self) -> bool:
+        """Whether the peer can be imported here (without importing it: some are heavy)."""
+        try:
+            found = importlib.util.find_spec(self.import_name()) is not None
+        except (ImportError, ValueError):
+            return False
+        if found and self.peer == "meccano":
+            from . import meccano_mesh
+
+            return meccano_mesh.available()
+        return found
+
+    def missing_reason(self) -> str:
+        if self.peer == "meccano":
+            return "meccano.mesh is not in this build of meccano (issue 6)"
+        return f"{self.import_name()} is not installed (pip install meccano[compare])"
+
+
+def default_methods(eps=(None,)):
+    """The methods of a full comparison, in table order. eps: meccano tolerances (None: its default)."""
+    out = [Method(f"meccano-eps{e}" if e is not None else "meccano", "meccano",
+                  f"meccano eps={e}" if e is not None else "meccano (default eps)", "meccano.compare.meccano_mesh",
+                  {"eps": e}, keeps_surface=False) for e in eps]
+    out += [
+        Method("tetgen-constrained", "tetgen", "TetGen -pq1.2Y (constrained)", "meccano.compare.tetgen",
+               {"switches": "pq1.2Y"}, smooth=True),
+        Method("tetgen-conforming", "tetgen", "TetGen -pq1.2 (conforming)", "meccano.compare.tetgen",
+               {"switches": "pq1.2"}, keeps_surface=False, smooth=True),
+        Method("netgen-delaunay", "netgen", "NETGEN (with Delaunay)", "meccano.compare.netgen",
+               {"delaunay": True}, smooth=True),
+        Method("netgen-front", "netgen", "NETGEN (advancing front only)", "meccano.compare.netgen",
+               {"delaunay": False}, smooth=True),
+        Method("gmsh-delaunay", "gmsh", "Gmsh Delaunay", "meccano.compare.gmsh", {"algorithm": "delaunay"}),
+        Method("gmsh-hxt", "gmsh", "Gmsh HXT", "meccano.compare.gmsh", {"algorithm": "hxt"}),
+        Method("ftetwild", "ftetwild", "fTetWild (defaults)", "meccano.compare.ftetwild", {}, keeps_surface=False),
+    ]
+    return out
+
+
+def versions() -> dict:
+    """Installed version of each peer's distribution (None when not installed)."""
+    out = {}
+    for peer, dist in DISTRIBUTIONS.items():
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = None
+    for dist in ("numpy", "meshio", "matplotlib"):
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
