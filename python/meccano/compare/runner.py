@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,22 +63,28 @@ def run_method(method: Method, input_npz, workdir, timeout: float) -> Run:
     """
     if not method.available():
         return Run(method, MISSING, method.missing_reason())
-    workdir = Path(workdir)
+    workdir = Path(workdir).resolve()
     out, log = workdir / f"{method.key}.npz", workdir / f"{method.key}.log"
     out.unlink(missing_ok=True)
     cmd = [sys.executable, "-m", "meccano.compare.worker", method.module, json.dumps(method.options),
-           str(input_npz), str(out)]
+           str(Path(input_npz).resolve()), str(out)]
     env = dict(os.environ)
     # The worker imports what this process can import (a test may add a module to sys.path).
-    env["PYTHONPATH"] = os.pathsep.join([p for p in sys.path if p] + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["PYTHONPATH"] = os.pathsep.join([os.path.abspath(p) for p in sys.path if p] +
+                                        [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     t0 = time.perf_counter()
-    with open(log, "wb") as lf:
+    # A scratch working folder, removed afterwards: some peers leave files behind (fTetWild
+    # writes __tracked_surface.stl into its working folder).
+    with open(log, "wb") as lf, tempfile.TemporaryDirectory(dir=workdir, prefix=f".{method.key}.") as scratch:
         proc = subprocess.Popen(cmd, stdout=lf, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
-                                start_new_session=True)
+                                cwd=scratch, start_new_session=True)
         try:
             rc = proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:  # it ended just now
+                pass
             proc.wait()
             return Run(method, TIMEOUT, f"no result within the time limit of {timeout:g} s",
                        process_seconds=time.perf_counter() - t0)
