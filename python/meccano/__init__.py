@@ -7,6 +7,10 @@ from . import io
 from .bisection import Polycube, RefinementForest
 from .quality import quality_report, tet_quality
 from .smooth import smooth
+from .surface import Surface, SurfaceError, SurfaceReadError, check_surface, read_surface, write_surface
 
-__all__ = ["MeccanoError", "Polycube", "RefinementForest", "quality_report", "smooth", "tet_quality"]
+__all__ = [
+    "MeccanoError", "Polycube", "RefinementForest", "Surface", "SurfaceError", "SurfaceReadError",
+    "check_surface", "quality_report", "read_surface", "smooth", "tet_quality", "write_surface",
+]
 __version__ = "0.1.0"

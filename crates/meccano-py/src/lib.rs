@@ -8,6 +8,7 @@ mod bisection;
 mod convert;
 mod quality;
 mod sus;
+mod surface;
 
 pyo3::create_exception!(_core, MeccanoError, pyo3::exceptions::PyValueError, "Invalid input to a meccano operation.");
 
@@ -17,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     quality::register(m)?;
     bisection::register(m)?;
     sus::register(m)?;
+    surface::register(m)?;
     Ok(())
 }

@@ -6,10 +6,11 @@ import sys
 
 from .._core import MeccanoError
 from . import quality as quality_cmd
+from . import check as check_cmd
 from . import smooth as smooth_cmd
 from . import compare as compare_cmd
 
-COMMANDS = [quality_cmd, smooth_cmd]
+COMMANDS = [check_cmd, quality_cmd, smooth_cmd]
 COMMANDS.append(compare_cmd)
 
 
