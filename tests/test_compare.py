@@ -177,8 +177,10 @@ def test_feeding_a_mesh_boundary_to_the_peers(tmp_path):
 
 def test_input_checks(tmp_path):
     v, f = icosphere(1)
-    with pytest.raises(MeccanoError, match="not a closed manifold surface"):
+    with pytest.raises(MeccanoError, match="hole"):
         load_surface(write_obj(tmp_path / "open.obj", v, f[1:]))
+    vv, ff, info = load_surface(write_obj(tmp_path / "open.obj", v, f[1:]), fill_holes=True)
+    assert len(ff) >= len(f) - 1 and "holes filled" in info["intake"]
     vv, ff, info = load_surface(write_obj(tmp_path / "inside-out.obj", v, f[:, ::-1]))
     assert info["volume"] > 0 and len(ff) == len(f)  # reoriented outward for the peers
 

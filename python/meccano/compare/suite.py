@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
-from .._core import MeccanoError
 from ..quality import quality_report
 from . import checks
 from .methods import Method, versions
@@ -19,76 +18,22 @@ from .runner import OK, Run, run_method, write_input
 
 
 def load_surface(path, fill_holes: bool = False):
-    """Read a closed surface for the peers. Uses meccano's surface intake (``read_surface``) when
-    this build has it; otherwise meshio, with exactly coincident vertices merged.
+    """Read a surface for the peers through meccano's surface intake (``read_surface``: cleaning,
+    exact checks, outward orientation; ``fill_holes`` closes holes).
 
     Returns (vertices #V by 3 float64, faces #F by 3 int64 with outward normals, info dict).
-    Raises MeccanoError for a surface that is not closed (naming the open edges) or unreadable.
+    Raises the intake's typed errors (SurfaceReadError, SurfaceError) for a bad file or surface.
     """
+    from ..surface import read_surface
+
     path = Path(path)
-    try:
-        from ..surface import read_surface
-    except ImportError:
-        read_surface = None
-    if read_surface is not None:
-        s = read_surface(path, fill_holes=fill_holes)
-        v, f = np.asarray(s.vertices, dtype=np.float64), np.asarray(s.faces, dtype=np.int64)
-        intake = "meccano.read_surface" + (" (holes filled)" if fill_holes else "")
-    else:
-        if fill_holes:
-            raise MeccanoError("--fill-holes needs meccano's surface intake (meccano.read_surface), "
-                               "which this build does not have")
-        points, tris = _read_fallback(path)
-        v, inv = np.unique(points, axis=0, return_inverse=True)
-        f = inv.ravel()[tris]
-        f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
-        intake = "meshio, exactly coincident vertices merged"
-    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    _, count = np.unique(edges, axis=0, return_counts=True)
-    if (count != 2).any():
-        raise MeccanoError(f"{path}: not a closed manifold surface ({int((count == 1).sum())} open edges, "
-                           f"{int((count > 2).sum())} edges in more than two triangles); try --fill-holes")
-    if checks.enclosed_volume(v, f) < 0:
-        f = f[:, ::-1].copy()
+    s = read_surface(path, fill_holes=fill_holes)
+    v, f = np.asarray(s.vertices, dtype=np.float64), np.asarray(s.faces, dtype=np.int64)
     lo, hi = v.min(axis=0), v.max(axis=0)
-    info = {"source": str(path), "name": path.stem, "intake": intake, "vertices": int(len(v)), "faces": int(len(f)),
+    info = {"source": str(path), "name": path.stem, "vertices": int(len(v)), "faces": int(len(f)),
+            "intake": "meccano.read_surface" + (", holes filled" if fill_holes else ""),
             "bbox_min": lo.tolist(), "bbox_max": hi.tolist(), "volume": checks.enclosed_volume(v, f)}
     return v, f, info
-
-
-def _read_fallback(path: Path):
-    """Points (#P by 3) and triangles (#F by 3) of a surface file, for builds without surface
-    intake: OBJ by a plain reading of its v and f lines (meshio's OBJ reader rejects files whose
-    texture coordinates outnumber the vertices, e.g. UV seams), anything else by meshio."""
-    if path.suffix.lower() == ".obj":
-        if not path.is_file():
-            raise MeccanoError(f"{path}: no such file")
-        pts, tris = [], []
-        with open(path, errors="replace") as fh:
-            for n, line in enumerate(fh, 1):
-                w = line.split()
-                try:
-                    if w and w[0] == "v":
-                        pts.append([float(x) for x in w[1:4]])
-                    elif w and w[0] == "f":
-                        ids = [int(t.split("/")[0]) for t in w[1:]]
-                        ids = [i - 1 if i > 0 else len(pts) + i for i in ids]
-                        tris += [[ids[0], ids[k], ids[k + 1]] for k in range(1, len(ids) - 1)]
-                except ValueError:
-                    raise MeccanoError(f"{path}, line {n}: cannot read {line.strip()[:60]!r}") from None
-        tris = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
-        if len(tris) and (tris.min() < 0 or tris.max() >= len(pts)):
-            raise MeccanoError(f"{path}: a face refers to a vertex that does not exist")
-        if not len(tris):
-            raise MeccanoError(f"{path}: no triangles in this file")
-        return np.asarray(pts, dtype=np.float64).reshape(-1, 3), tris
-    from ..io import read_meshio
-
-    m = read_meshio(path)
-    tris = [c.data for c in m.cells if c.type == "triangle"]
-    if not tris:
-        raise MeccanoError(f"{path}: no triangles in this file")
-    return np.asarray(m.points, dtype=np.float64)[:, :3], np.vstack(tris).astype(np.int64)
 
 
 def machine() -> dict:
