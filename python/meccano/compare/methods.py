@@ -52,11 +52,13 @@ class Method:
         return f"{self.import_name()} is not installed (pip install meccano[compare])"
 
 
-def default_methods(eps=(None,)):
-    """The methods of a full comparison, in table order. eps: meccano tolerances (None: its default)."""
-    out = [Method(f"meccano-eps{e}" if e is not None else "meccano", "meccano",
-                  f"meccano eps={e}" if e is not None else "meccano (default eps)", "meccano.compare.meccano_mesh",
-                  {"eps": e}, keeps_surface=False) for e in eps]
+def default_methods(eps=(None,), eps_rel=()):
+    """The methods of a full comparison, in table order. eps / eps_rel: meccano tolerances, one
+    meccano mesh per value (eps=(None,): meccano's default)."""
+    tol = [("eps", e) for e in eps] + [("eps_rel", e) for e in eps_rel]
+    out = [Method(f"meccano-{k}{e}" if e is not None else "meccano", "meccano",
+                  f"meccano {k}={e}" if e is not None else "meccano (default eps)", "meccano.compare.meccano_mesh",
+                  {k: e}, keeps_surface=False) for k, e in tol]
     out += [
         Method("tetgen-constrained", "tetgen", "TetGen -pq1.2Y (constrained)", "meccano.compare.tetgen",
                {"switches": "pq1.2Y"}, smooth=True),
