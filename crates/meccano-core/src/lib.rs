@@ -5,11 +5,12 @@
 //! One module per stage of the pipeline:
 //!
 //! - [`geometry`]: exact predicates, the paper's quality metrics (q1, q2, q3), distances.
+//! - [`surface`]: surface intake: reading, cleaning, validation, topology, self-intersections,
+//!   hole filling; turns a triangle soup into a closed, oriented [`surface::SurfaceMesh`].
+//! - [`param`]: the one-to-one map of a genus-0 surface onto the cube boundary, and Pi.
 //! - [`bisection`]: Kossaczky bisection: polycube macro meshes, refinement, coarsening, the forest.
 //! - [`sus`]: simultaneous untangling and smoothing of tetrahedral meshes.
 //! - [`mesher`]: pipeline stages between the engines (inner-node relocation).
-//! - [`surface`]: surface intake: reading, cleaning, validation, topology, self-intersections,
-//!   hole filling; turns a triangle soup into a closed, oriented [`surface::SurfaceMesh`].
 //! - [`error`]: the typed errors every stage returns instead of panicking.
 //!
 //! Indices are `u32` in storage, coordinates `f64`; every tetrahedron we output is positively
@@ -19,6 +20,7 @@ pub mod bisection;
 pub mod error;
 pub mod geometry;
 pub mod mesher;
+pub mod param;
 pub mod surface;
 pub mod sus;
 

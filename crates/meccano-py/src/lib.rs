@@ -6,7 +6,9 @@ use pyo3::prelude::*;
 
 mod bisection;
 mod convert;
+mod mesh;
 mod quality;
+mod param;
 mod sus;
 mod surface;
 
@@ -17,7 +19,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MeccanoError", m.py().get_type::<MeccanoError>())?;
     quality::register(m)?;
     bisection::register(m)?;
+    param::register(m)?;
     sus::register(m)?;
     surface::register(m)?;
+    mesh::register(m)?;
     Ok(())
 }
