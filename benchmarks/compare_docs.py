@@ -74,6 +74,16 @@ def write_page(docs: Path) -> None:
                       *report.sus_table(res), ""]
         if res.get("table7"):
             lines += ["Peers fed meccano's boundary (the paper's Table 7):", "", *report.summary_table(res["table7"]["runs"]), ""]
+        mec = d / "meccano" / "report.json"
+        if mec.exists():  # meccano's rows, when they were run after the peers (--peers meccano)
+            m = json.loads(mec.read_text())
+            if any(r["peer"] == "meccano" and r["status"] == "missing" for r in res["runs"]):
+                lines += ["(The run above predates meccano's mesher in this build, hence its \"missing\" row.)", ""]
+            lines += [f"meccano, run separately ({m['machine']['date_utc']}, `meccano compare ... --peers meccano "
+                      f"--out docs/benchmarks/{name}/meccano`; report: [{name}/meccano/report.md](benchmarks/{name}/meccano/report.md)):", "",
+                      *report.summary_table(m["runs"]), "", *report.failures_table(m["runs"]), ""]
+            if m.get("table7"):
+                lines += ["Peers fed meccano's boundary (Table 7):", "", *report.summary_table(m["table7"]["runs"]), ""]
         lines += [f"![{name}: minimum qualities](benchmarks/{name}/{report.FIG4})",
                   f"![{name}: cumulative quality](benchmarks/{name}/{report.FIG5})", ""]
     (docs.parent / "benchmarks.md").write_text("\n".join(lines))
