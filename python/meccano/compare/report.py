@@ -113,7 +113,8 @@ def figures(results, quals) -> dict:
     return {"fig4_min_quality": fig4, "fig5_quality_curves": fig5}
 
 
-def markdown(results) -> str:
+def markdown(results, pictures: bool = True) -> str:
+    """The report's text. pictures: link the Fig. 4 / Fig. 5 PNGs (there are none without a mesh)."""
     s, mach, ver = results["surface"], results["machine"], results["versions"]
     lines = [f"# meccano compare: {s['name']}", "",
              f"Input `{s['source']}`: {s['vertices']} vertices, {s['faces']} triangles (read by {s['intake']}); "
@@ -146,8 +147,10 @@ def markdown(results) -> str:
     else:
         lines += ["## Peers fed meccano's boundary (the paper's Table 7)", "",
                   "Not run: no meccano mesh in this comparison.", ""]
-    lines += ["## Figures", "", f"Minimum qualities per mesh (Fig. 4): ![Fig. 4]({FIG4})", "",
-              f"Cumulative frequency of q2 and q1 (Fig. 5): ![Fig. 5]({FIG5})", ""]
+    lines += ["## Figures", ""]
+    lines += ([f"Minimum qualities per mesh (Fig. 4): ![Fig. 4]({FIG4})", "",
+               f"Cumulative frequency of q2 and q1 (Fig. 5): ![Fig. 5]({FIG5})", ""] if pictures
+              else ["None: no method produced a mesh.", ""])
     return "\n".join(lines)
 
 
@@ -163,7 +166,7 @@ def write(results, quals, out_dir) -> dict:
     data = dict(results, figures=figures(results, quals))
     paths = {"json": out / "report.json", "markdown": out / "report.md", "fig4": out / FIG4, "fig5": out / FIG5}
     atomic_output(paths["json"], lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1, default=_json_default)))
-    atomic_output(paths["markdown"], lambda tmp: Path(tmp).write_text(markdown(results)))
+    atomic_output(paths["markdown"], lambda tmp: Path(tmp).write_text(markdown(results, pictures=bool(quals))))
     rows = data["figures"]["fig4_min_quality"]
     name = results["surface"]["name"]
     if rows:
