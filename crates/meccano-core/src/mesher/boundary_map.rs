@@ -27,6 +27,18 @@ pub trait BoundaryMap: Sync {
 }
 
 /// Distance of a unit-cube point from the cube's boundary surface (0 on it).
+/// The unit direction from the unit cube's centre to a point of its boundary, for the analytic
+/// (radial) maps; a point off the boundary is an error.
+fn direction_from_centre(q: Point3) -> Result<Point3> {
+    let dist = off_boundary(q);
+    if dist > 1e-12 {
+        return Err(MeccanoError::InvalidInput(format!("boundary map: point {q:?} is {dist:e} off the cube boundary")));
+    }
+    let d = [q[0] - 0.5, q[1] - 0.5, q[2] - 0.5];
+    let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    Ok(d.map(|x| x / l))
+}
+
 pub fn off_boundary(q: Point3) -> f64 {
     let outside: f64 = q.iter().map(|&c| (-c).max(c - 1.0).max(0.0).powi(2)).sum::<f64>().sqrt();
     if outside > 0.0 {
@@ -88,13 +100,7 @@ impl StarShapedMap {
 
 impl BoundaryMap for StarShapedMap {
     fn map_point(&self, q: Point3) -> Result<Point3> {
-        let dist = off_boundary(q);
-        if dist > 1e-12 {
-            return Err(MeccanoError::InvalidInput(format!("boundary map: point {q:?} is {dist:e} off the cube boundary")));
-        }
-        let d = [q[0] - 0.5, q[1] - 0.5, q[2] - 0.5];
-        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        Ok(self.surface_point(d.map(|x| x / l)))
+        Ok(self.surface_point(direction_from_centre(q)?))
     }
 
     fn cube(&self) -> (Point3, f64) {
@@ -217,13 +223,7 @@ impl RayCastMap {
 
 impl BoundaryMap for RayCastMap {
     fn map_point(&self, q: Point3) -> Result<Point3> {
-        let dist = off_boundary(q);
-        if dist > 1e-12 {
-            return Err(MeccanoError::InvalidInput(format!("boundary map: point {q:?} is {dist:e} off the cube boundary")));
-        }
-        let d = [q[0] - 0.5, q[1] - 0.5, q[2] - 0.5];
-        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let d = d.map(|x| x / l);
+        let d = direction_from_centre(q)?;
         // The hit triangle is among the nearest on the sphere; look further only if needed.
         self.sphere
             .nearest_ids(d)

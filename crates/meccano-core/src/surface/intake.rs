@@ -321,7 +321,7 @@ fn join(x: &[u32]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surface::topology::tests::{octahedron, torus};
+    use crate::surface::topology::tests::{moebius_strip, octahedron, torus};
 
     fn run(v: &[Point3], f: &[[u32; 3]]) -> Intake {
         let fi: Vec<[i64; 3]> = f.iter().map(|t| t.map(|k| k as i64)).collect();
@@ -436,21 +436,7 @@ mod tests {
 
         // A Moebius strip: non-orientable, one boundary, genus undefined.
         let n = 8;
-        let mut v = Vec::new();
-        for i in 0..n {
-            let t = i as f64 / n as f64 * std::f64::consts::TAU;
-            for s in [-0.3, 0.3] {
-                let (c, w) = ((t / 2.0).cos(), (t / 2.0).sin());
-                v.push([(1.0 + s * c) * t.cos(), (1.0 + s * c) * t.sin(), s * w]);
-            }
-        }
-        let mut f = Vec::new();
-        for i in 0..n {
-            let (a, b) = (2 * i as u32, 2 * i as u32 + 1);
-            let (c, d) = if i + 1 < n { (a + 2, b + 2) } else { (1, 0) };
-            f.push([a, c, b]);
-            f.push([b, c, d]);
-        }
+        let (v, f) = moebius_strip(n);
         let r = run(&v, &f).report;
         assert!(!r.orientable);
         assert_eq!(r.count(DefectKind::NonOrientable), 1);

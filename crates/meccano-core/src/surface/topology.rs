@@ -335,6 +335,26 @@ pub(crate) mod tests {
     use super::*;
 
     /// Octahedron, outward oriented: V 6, F 8.
+    /// A Moebius strip of 2n triangles on n quads (non-orientable, one boundary loop of 2n edges).
+    pub fn moebius_strip(n: usize) -> (Vec<Point3>, Vec<[u32; 3]>) {
+        let mut v = Vec::new();
+        for i in 0..n {
+            let t = i as f64 / n as f64 * std::f64::consts::TAU;
+            for s in [-0.3, 0.3] {
+                let (c, w) = ((t / 2.0).cos(), (t / 2.0).sin());
+                v.push([(1.0 + s * c) * t.cos(), (1.0 + s * c) * t.sin(), s * w]);
+            }
+        }
+        let mut f = Vec::new();
+        for i in 0..n {
+            let (a, b) = (2 * i as u32, 2 * i as u32 + 1);
+            let (c, d) = if i + 1 < n { (a + 2, b + 2) } else { (1, 0) }; // the half twist
+            f.push([a, c, b]);
+            f.push([b, c, d]);
+        }
+        (v, f)
+    }
+
     pub fn octahedron() -> (Vec<Point3>, Vec<[u32; 3]>) {
         let v = vec![
             [1.0, 0.0, 0.0],
@@ -448,21 +468,7 @@ pub(crate) mod tests {
     #[test]
     fn moebius_strip_is_non_orientable() {
         let n = 6;
-        let mut v = Vec::new();
-        for i in 0..n {
-            let t = i as f64 / n as f64 * std::f64::consts::TAU;
-            for s in [-0.3, 0.3] {
-                let (c, w) = ((t / 2.0).cos(), (t / 2.0).sin());
-                v.push([(1.0 + s * c) * t.cos(), (1.0 + s * c) * t.sin(), s * w]);
-            }
-        }
-        let mut f = Vec::new();
-        for i in 0..n {
-            let (a, b) = (2 * i as u32, 2 * i as u32 + 1);
-            let (c, d) = if i + 1 < n { (a + 2, b + 2) } else { (1, 0) }; // the half twist
-            f.push([a, c, b]);
-            f.push([b, c, d]);
-        }
+        let (v, f) = moebius_strip(n);
         let e = Edges::new(&f);
         let o = orient(&v, &f, &e);
         assert_eq!(o.conflicts.len(), 1);
