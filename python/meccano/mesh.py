@@ -66,7 +66,7 @@ def _progress_bar(enabled: bool):
 
 def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None, *, fill_holes: bool = False,
          merge_tolerance: float = DEFAULT_MERGE_TOLERANCE, min_level: int = 9, max_level: int = 30,
-         max_sweeps: int = 60, progress: bool = False) -> MeshResult:
+         max_sweeps: int = 300, progress: bool = False) -> MeshResult:
     """Mesh the solid bounded by a surface.
 
     vertices: #V by 3 float; faces: #F by 3 int (0-based). The inputs are not modified.

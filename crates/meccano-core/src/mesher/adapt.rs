@@ -2,7 +2,7 @@
 //! surface: d(T) <= eps (Section 2, step 3). Each round tests only the boundary faces of the
 //! leaves the previous round created; the others passed already and did not change.
 
-use super::approximation::triangle_distance;
+use super::approximation::{normal_deviation, triangle_distance};
 use super::boundary_map::BoundaryMap;
 use crate::bisection::Forest;
 use crate::error::Result;
@@ -17,6 +17,10 @@ pub struct AdaptOptions {
     /// No leaf is refined beyond this level (a guard against surfaces the tolerance cannot be
     /// met on, e.g. a kink finer than the tolerance allows); the report says when it bit.
     pub max_level: u8,
+    /// Largest angle (degrees) a mapped boundary face may turn from its mapped children
+    /// (see [`normal_deviation`]); faces beyond it are refined whatever their d(T). 180
+    /// switches the test off.
+    pub max_normal_angle: f64,
 }
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -39,6 +43,7 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
     if opts.min_level > 0 {
         forest.refine_times(&forest.leaves(), opts.min_level, &mut ())?;
     }
+    let cos_max = opts.max_normal_angle.to_radians().cos();
     // None = every leaf is a candidate (first round).
     let mut candidate: Option<Vec<bool>> = None;
     loop {
@@ -51,8 +56,9 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
         let over: Vec<Option<u32>> = faces
             .par_iter()
             .map(|f| {
-                let d = triangle_distance(map, f.nodes.map(|n| forest.node_coords(n)))?;
-                Ok((d > opts.eps).then_some(f.leaf))
+                let tri = f.nodes.map(|n| forest.node_coords(n));
+                let over = triangle_distance(map, tri)? > opts.eps || normal_deviation(map, tri)? < cos_max;
+                Ok(over.then_some(f.leaf))
             })
             .collect::<Result<_>>()?;
         let mut marked: Vec<u32> = over.into_iter().flatten().filter(|&e| forest.level(e) < opts.max_level).collect();

@@ -35,6 +35,34 @@ pub fn triangle_distance(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64>
     Ok(d)
 }
 
+/// How far a mapped boundary triangle turns away from the surface it stands for, as the
+/// cosine of the largest angle between its normal and the normals of its four mapped
+/// midpoint children (the triangles one uniform split would make). Scale-free, unlike d(T):
+/// a small triangle can have a tiny d(T) and still fold over the surface, and the inner
+/// node behind a fold has no valid position. -1 if the mapped triangle or a child is
+/// degenerate.
+///
+/// Inputs: `tri` the triangle's vertices in unit-cube coordinates, `map` Pi.
+pub fn normal_deviation(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64> {
+    let mid = |i: usize, j: usize| [0, 1, 2].map(|k| 0.5 * (tri[i][k] + tri[j][k]));
+    let [pa, pb, pc] = [map.map_point(tri[0])?, map.map_point(tri[1])?, map.map_point(tri[2])?];
+    let [mab, mbc, mca] = [map.map_point(mid(0, 1))?, map.map_point(mid(1, 2))?, map.map_point(mid(2, 0))?];
+    let unit_normal = |a: Point3, b: Point3, c: Point3| {
+        let n = cross(sub(b, a), sub(c, a));
+        let l = dot(n, n).sqrt();
+        (l > 0.0).then(|| n.map(|x| x / l))
+    };
+    let Some(n) = unit_normal(pa, pb, pc) else { return Ok(-1.0) };
+    let mut worst: f64 = 1.0;
+    for (a, b, c) in [(pa, mab, mca), (mab, pb, mbc), (mca, mbc, pc), (mab, mbc, mca)] {
+        match unit_normal(a, b, c) {
+            Some(m) => worst = worst.min(dot(n, m)),
+            None => return Ok(-1.0),
+        }
+    }
+    Ok(worst)
+}
+
 /// The tolerance on d(T): an absolute volume, or a scale-free one relative to the cube of the
 /// surface's bounding-box diagonal (d(T) <= eps_rel * diag^3).
 #[derive(Debug, Clone, Copy, PartialEq)]

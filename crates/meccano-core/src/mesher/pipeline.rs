@@ -27,6 +27,8 @@ pub struct MeshOptions {
     /// Uniform bisections before adapting (default 9: 8 cubes per side, 3072 tetrahedra).
     pub min_level: u32,
     pub max_level: u8,
+    /// See [`AdaptOptions::max_normal_angle`].
+    pub max_normal_angle: f64,
     pub sus: SusOptions,
 }
 
@@ -35,9 +37,15 @@ pub const DEFAULT_EPS_REL: f64 = 2e-7;
 
 impl Default for MeshOptions {
     fn default() -> Self {
-        MeshOptions { tolerance: Tolerance::Relative(DEFAULT_EPS_REL), min_level: 9, max_level: 30, sus: SusOptions::default() }
+        // Graded meccano meshes need more sweeps than a smoothing pass: the last inverted
+        // elements, pinned by folded boundary faces, go only once boundary nodes slide.
+        let sus = SusOptions { max_sweeps: 300, stall_sweeps: 40, ..SusOptions::default() };
+        MeshOptions { tolerance: Tolerance::Relative(DEFAULT_EPS_REL), min_level: 9, max_level: 30, max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE, sus }
     }
 }
+
+/// Default bound on how far a mapped boundary face may turn from its mapped children.
+pub const DEFAULT_MAX_NORMAL_ANGLE: f64 = 60.0;
 
 /// Wall-clock seconds of each stage.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -102,7 +110,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let t = Instant::now();
     let cube = Polycube::new(&[[0, 0, 0]])?;
     let mut forest = cube.forest();
-    let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level }, &mut |r, n| progress("refine", r, n))?;
+    let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_normal_angle: opts.max_normal_angle }, &mut |r, n| progress("refine", r, n))?;
     let leaves = forest.leaf_mesh();
     times.refine = t.elapsed().as_secs_f64();
     let forest_leaves = leaves.tets.len();
@@ -194,7 +202,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
 /// nodes on cube edges and corners stay fixed. A move is admissible only if it keeps the node
 /// strictly inside its face and every parametric tetrahedron around it positive, so the
 /// parametric mesh stays valid (the volume parameterization stays one-to-one).
-struct MeccanoChart<'a> {
+pub struct MeccanoChart<'a> {
     map: &'a dyn BoundaryMap,
     /// Per node: (axis, side) of its face, for face nodes.
     face: Vec<Option<(usize, f64)>>,
@@ -204,7 +212,7 @@ struct MeccanoChart<'a> {
 }
 
 impl<'a> MeccanoChart<'a> {
-    fn new(map: &'a dyn BoundaryMap, unit: &[Point3], tets: &[[u32; 4]], boundary: &[bool]) -> Result<MeccanoChart<'a>> {
+    pub fn new(map: &'a dyn BoundaryMap, unit: &[Point3], tets: &[[u32; 4]], boundary: &[bool]) -> Result<MeccanoChart<'a>> {
         let face = unit
             .iter()
             .zip(boundary)
@@ -217,7 +225,7 @@ impl<'a> MeccanoChart<'a> {
         Ok(MeccanoChart { map, face, unit, submesh: Submeshes::new(boundary.len(), tets)? })
     }
 
-    fn cube_point(&self, node: u32, u: [f64; 2]) -> Point3 {
+    pub fn cube_point(&self, node: u32, u: [f64; 2]) -> Point3 {
         let (axis, side) = self.face[node as usize].expect("only face nodes have parameters");
         let mut q = [0.0; 3];
         q[axis] = side;

@@ -11,6 +11,7 @@
 
 pub mod cube;
 pub mod distortion;
+pub mod exact_cut;
 pub mod mean_value;
 pub mod patches;
 pub mod pi;

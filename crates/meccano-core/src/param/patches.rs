@@ -9,6 +9,7 @@
 //! theorem would map it (and its triangles) onto a degenerate segment.
 
 use super::cube::{self, Face};
+use super::exact_cut::cut_along_cube_edges;
 use super::sphere::tri_area;
 use super::topology::{head, prev, tail, tri_of, HalfEdges};
 use crate::error::{MeccanoError, Result};
@@ -55,11 +56,14 @@ pub struct PatchOptions {
     /// The input axes are kept unless another orientation's smallest patch is larger by this
     /// factor (a cube aligned with the solid is easier to read).
     pub prefer_identity: f64,
+    /// Cut triangles along the exact preimages of the cube's edges ([`super::exact_cut`]);
+    /// off: label whole triangles (zig-zag patch boundaries).
+    pub exact_boundaries: bool,
 }
 
 impl Default for PatchOptions {
     fn default() -> Self {
-        PatchOptions { rotations: 64, prefer_identity: 1.15 }
+        PatchOptions { rotations: 64, prefer_identity: 1.15, exact_boundaries: true }
     }
 }
 
@@ -89,6 +93,18 @@ pub fn decompose(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3]
     }
     let mut reasons = Vec::new();
     for (rejected, (r, _)) in candidates.iter().enumerate() {
+        // Exact patch boundaries first (see `exact_cut`); whole-triangle labels if the cut is
+        // degenerate or its patches fail the validation.
+        if opts.exact_boundaries {
+            if let Some(cut) = cut_along_cube_edges(v, f, sphere, r) {
+                let valid = HalfEdges::new(cut.v.len(), &cut.f).ok().and_then(|che| validate_labels(&cut.f, &che, &cut.label).ok());
+                if let Some((corners, curves)) = valid {
+                    let mut d = Decomposition { v: cut.v, f: cut.f, parent: cut.parent, label: cut.label, corners, curves, rotation: *r, splits: 0, rejected };
+                    split_dividing_edges(&mut d)?;
+                    return Ok(d);
+                }
+            }
+        }
         let mut label = raw_labels(&centers, r);
         cleanup(v, f, he, &area, &mut label);
         match validate_labels(f, he, &label) {

@@ -7,15 +7,18 @@
 //!     is checked to keep its tetrahedra exactly positive and their quality above the mesh's
 //!     minimum at the start of the sweep, so a valid mesh stays valid and its minimum quality
 //!     never drops;
-//!   - otherwise delta^2 = eps (eps - sigma_min), with sigma measured in units of the mean
-//!     sigma (total signed volume / #T), so eps means the same at every scale.
+//!   - otherwise delta^2 = eps (eps - sigma_min), with each node's sigma measured in units of
+//!     its own element size (the mean |sigma| of its tetrahedra), so eps means the same at
+//!     every scale and on graded meshes (see `SweepState`).
 //!
 //! Taking delta = 0 as soon as the mesh is valid (rather than only once sigma_min >= eps) keeps
 //! the barrier on valid graded meshes, whose smallest elements are far below eps * mean sigma.
 //!
-//! Boundary nodes are fixed, or slide on the surface through a [`BoundaryChart`]; they slide only
-//! in sweeps with delta = 0 (moving them while the mesh is tangled made things worse in the
-//! measured prototype).
+//! Boundary nodes are fixed, or slide on the surface through a [`BoundaryChart`]; they slide in
+//! sweeps with delta = 0, and, once untangling with the boundary held has stalled, also while
+//! tangled but only around the elements still inverted (moving all of them while the mesh is
+//! tangled made things worse: spot 51 -> 129 inverted; moving those near the stuck elements
+//! took spot and nefertiti to 0).
 
 use super::chart::BoundaryChart;
 use super::colouring::independent_sets;
@@ -72,7 +75,7 @@ impl Default for SusOptions {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepRecord {
     pub sweep: usize,
-    /// delta used in this sweep, in units of the mean sigma (0 for sweep 0 and valid sweeps).
+    /// delta used in this sweep, in units of each node's element size (0 for sweep 0 and valid sweeps).
     pub delta: f64,
     /// Inverted elements after the sweep (exact predicate, whole mesh).
     pub inverted: usize,
@@ -211,17 +214,29 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     let mut stop = StopReason::SweepCap;
     // Nodes to visit in the coming sweep (all of them while the mesh is tangled).
     let mut awake = vec![true; n];
+    // Rescue phase (after a stall): sliding nodes near inverted elements move while tangled.
+    let mut rescue = false;
+    let mut near_inverted = vec![false; n];
     for sweep in 1..=opts.max_sweeps {
         let start = Instant::now();
-        let state = sweep_state(&pts, tets, &has_moving, &quality, &inverted, sigma_ref, opts);
+        let state = sweep_state(&pts, tets, &submesh, &moving, &has_moving, &quality, &inverted, opts);
         if state.delta > 0.0 || opts.wake_fraction <= 0.0 {
             awake.iter_mut().for_each(|a| *a = true);
+        }
+        if rescue {
+            near_inverted.iter_mut().for_each(|x| *x = false);
+            for tet in tets.iter().zip(&inverted).filter(|(_, &inv)| inv).map(|(t, _)| t) {
+                for &v in tet {
+                    near_inverted[v as usize] = true;
+                    submesh.opposite(v).iter().flatten().for_each(|&w| near_inverted[w as usize] = true);
+                }
+            }
         }
         let mut next_awake = vec![false; n];
         let (mut visited, mut moved_nodes) = (0, 0);
         let mut max_rel: f64 = 0.0;
         for class in &classes {
-            let visit = |v: u32| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0);
+            let visit = |v: u32| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0 || near_inverted[v as usize]);
             visited += class.iter().filter(|&&v| visit(v)).count();
             // Only nodes that move are returned, each with its new position (and parameter).
             let updates: Vec<(u32, Point3, Option<[f64; 2]>, f64)> = class
@@ -232,7 +247,8 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                     if !(h > 0.0) {
                         return None;
                     }
-                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta: state.delta, floor: state.floor };
+                    let delta = state.delta * state.node_scale.get(v as usize).copied().unwrap_or(0.0);
+                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor: state.floor };
                     if let (Some(u), Some(chart)) = (param[v as usize], chart) {
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
@@ -268,7 +284,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         awake = next_awake;
         let seconds = start.elapsed().as_secs_f64();
         (quality, inverted) = mesh_quality(&pts, tets);
-        let rec = record(sweep, state.delta / sigma_ref, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
+        let rec = record(sweep, state.delta, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
         let prev_mean = log.last().map_or(0.0, |r| r.mean_q1_or_q2(opts.metric));
         log.push(rec);
         if rec.inverted < best_inverted {
@@ -284,6 +300,13 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                 break;
             }
         } else if since_best >= opts.stall_sweeps {
+            if chart.is_some() && !rescue {
+                // Stalled with the boundary held: the elements left are pinned by folded
+                // boundary faces; let the sliding nodes around them move too.
+                rescue = true;
+                since_best = 0;
+                continue;
+            }
             stop = StopReason::Stalled;
             break;
         }
@@ -320,29 +343,51 @@ fn record(sweep: usize, delta: f64, q: &[TetQuality], inv: &[bool], visited_node
 }
 
 /// delta for the coming sweep and, when it is 0, the quality floor every move must respect.
+///
+/// delta is taken per node, in units of the node's own element size (the mean |sigma| of its
+/// tetrahedra): one global delta is far larger than the sigma of the smallest elements of a
+/// graded mesh, and the barrier then no longer tells their inverted elements from valid ones
+/// (measured: a meccano mesh whose sigma spans five decades kept its small inverted elements).
+/// On a uniform mesh this is the global rule.
 struct SweepState {
+    /// delta in units of the local scale (0: the mesh is valid around every moving node).
     delta: f64,
+    /// #P per node: the mean |sigma| of its tetrahedra (empty when delta = 0).
+    node_scale: Vec<f64>,
     floor: Option<f64>,
 }
 
 /// Inputs: the current points, and the quality and inverted flags of every tetrahedron.
-fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], has_moving: &[bool], q: &[TetQuality], inv: &[bool], sigma_ref: f64, opts: &SusOptions) -> SweepState {
+#[allow(clippy::too_many_arguments)]
+fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &[u32], has_moving: &[bool], q: &[TetQuality], inv: &[bool], opts: &SusOptions) -> SweepState {
     let tangled = (0..tets.len()).any(|t| has_moving[t] && inv[t]);
     let floor = || (0..tets.len()).filter(|&t| has_moving[t]).map(|t| metric_quality(opts.metric, &q[t])).fold(f64::INFINITY, f64::min);
     if !tangled {
-        return SweepState { delta: 0.0, floor: Some(floor()) };
+        return SweepState { delta: 0.0, node_scale: Vec::new(), floor: Some(floor()) };
     }
-    let sigma_min = tets
+    let sigmas: Vec<f64> = tets.par_iter().map(|t| sigma(&t.map(|i| pts[i as usize]))).collect();
+    let mut node_scale = vec![0.0; pts.len()];
+    let local: Vec<(f64, f64)> = moving
         .par_iter()
-        .zip(has_moving.par_iter())
-        .filter(|(_, &m)| m)
-        .map(|(t, _)| sigma(&t.map(|i| pts[i as usize])))
-        .reduce(|| f64::INFINITY, f64::min);
-    let eps = opts.epsilon * sigma_ref;
+        .map(|&v| {
+            let ts = submesh.tets(v);
+            let scale = ts.iter().map(|&t| sigmas[t as usize].abs()).sum::<f64>() / ts.len().max(1) as f64;
+            let min = ts.iter().map(|&t| sigmas[t as usize]).fold(f64::INFINITY, f64::min);
+            (scale, min)
+        })
+        .collect();
+    let mut sigma_min = f64::INFINITY;
+    for (&v, &(scale, min)) in moving.iter().zip(&local) {
+        node_scale[v as usize] = scale;
+        if scale > 0.0 {
+            sigma_min = sigma_min.min(min / scale);
+        }
+    }
+    let eps = opts.epsilon;
     let delta = if sigma_min < eps { (eps * (eps - sigma_min)).sqrt() } else { 0.0 };
     // sigma_min >= eps with an exactly inverted element cannot happen (sigma's relative error is
     // far below eps), but keep the barrier's safeguards if it ever does.
-    SweepState { delta, floor: (delta == 0.0).then(floor) }
+    SweepState { delta, node_scale, floor: (delta == 0.0).then(floor) }
 }
 
 fn metric_quality(metric: Metric, q: &TetQuality) -> f64 {

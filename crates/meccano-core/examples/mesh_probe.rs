@@ -1,0 +1,142 @@
+//! Runs the meccano stages on one surface and prints where untangling gets stuck:
+//! `cargo run --release --example mesh_probe -- SURFACE.obj [eps_rel] [min_level]`.
+use meccano_core::bisection::Polycube;
+use meccano_core::geometry::tet_mesh::boundary_faces;
+use meccano_core::geometry::bbox_diagonal;
+use meccano_core::mesher::adapt::{refine_to_tolerance, AdaptOptions};
+use meccano_core::mesher::approximation::Tolerance;
+use meccano_core::mesher::boundary_map::BoundaryMap;
+use meccano_core::mesher::chords::chord_layer;
+use meccano_core::mesher::pipeline::MeccanoChart;
+use meccano_core::mesher::relocate::harmonic_relocation;
+use meccano_core::param::parameterize;
+use meccano_core::surface::intake::{intake, IntakeOptions};
+use meccano_core::surface::read_obj::read_obj;
+use meccano_core::sus::sweep::{untangle_and_smooth, BoundaryMode, SusOptions};
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let raw = read_obj(std::path::Path::new(&args[1])).unwrap();
+    let f64s: Vec<[i64; 3]> = raw.f.iter().map(|t| t.map(|x| x as i64)).collect();
+    let s = intake(&raw.v, &f64s, &IntakeOptions { self_intersections: false, ..Default::default() }).surface;
+    let eps_rel: f64 = args.get(2).map_or(2e-7, |a| a.parse().unwrap());
+    let min_level: u32 = args.get(3).map_or(9, |a| a.parse().unwrap());
+    let t = Instant::now();
+    let map = parameterize(&s.v, &s.f, &Default::default()).unwrap();
+    println!("param {:.2}s", t.elapsed().as_secs_f64());
+    for n in [16, 32, 64, 128] {
+        grid_folds(&map, &s.v, &s.f, n);
+    }
+    if std::env::var("GRID_ONLY").is_ok() {
+        return;
+    }
+    let diag = bbox_diagonal(&s.v);
+    let eps = Tolerance::Relative(eps_rel).absolute(diag).unwrap();
+    let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
+    refine_to_tolerance(&mut forest, &map, &AdaptOptions { eps, min_level, max_level: 30, max_normal_angle: std::env::var("MAX_ANGLE").map_or(180.0, |a| a.parse().unwrap()) }, &mut |_, _| {}).unwrap();
+    let leaves = forest.leaf_mesh();
+    let layer = chord_layer(&leaves.points, &leaves.tets);
+    let (unit, tets) = (layer.points, layer.tets);
+    let (origin, edge) = BoundaryMap::cube(&map);
+    let to_user = |q: [f64; 3]| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
+    let n = unit.len();
+    let mut boundary = vec![false; n];
+    boundary_faces(&tets).iter().flatten().for_each(|&v| boundary[v as usize] = true);
+    let b_nodes: Vec<u32> = (0..n as u32).filter(|&v| boundary[v as usize]).collect();
+    let mapped = map.map_points(&b_nodes.iter().map(|&v| unit[v as usize]).collect::<Vec<_>>()).unwrap();
+    let mut target: Vec<[f64; 3]> = unit.iter().map(|&q| to_user(q)).collect();
+    for (&v, &x) in b_nodes.iter().zip(&mapped) {
+        target[v as usize] = x;
+    }
+    let user: Vec<[f64; 3]> = unit.iter().map(|&q| to_user(q)).collect();
+    let placed = harmonic_relocation(&user, &tets, &target, &boundary).unwrap();
+    println!("tets {} nodes {} boundary {}", tets.len(), n, b_nodes.len());
+    let chart = MeccanoChart::new(&map, &unit, &tets, &boundary).unwrap();
+    let mut opts = SusOptions::default();
+    if let Ok(e) = std::env::var("SUS_EPS") {
+        opts.epsilon = e.parse().unwrap();
+    }
+    if let Ok(e) = std::env::var("SUS_SWEEPS") {
+        opts.max_sweeps = e.parse().unwrap();
+        opts.stall_sweeps = 40;
+    }
+    let t = Instant::now();
+    let out = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts).unwrap();
+    println!("sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
+    for r in out.log.iter() {
+        println!("  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} moved {}", r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.moved_nodes);
+    }
+    // Mapped boundary faces: normals, and per node the largest angle between normals of faces
+    // around it (a node whose faces fold by > 90 degrees has a thin or empty kernel).
+    let bf = boundary_faces(&tets);
+    let normal = |f: &[u32; 3]| {
+        let p = f.map(|v| out.points[v as usize]);
+        let n = meccano_core::geometry::cross(meccano_core::geometry::sub(p[1], p[0]), meccano_core::geometry::sub(p[2], p[0]));
+        let l = meccano_core::geometry::norm(n);
+        n.map(|c| c / l)
+    };
+    let normals: Vec<[f64; 3]> = bf.iter().map(normal).collect();
+    let mut node_faces: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, f) in bf.iter().enumerate() {
+        for &v in f {
+            node_faces[v as usize].push(i);
+        }
+    }
+    let spread = |v: usize| {
+        let fs = &node_faces[v];
+        let mut worst: f64 = 1.0;
+        for a in fs {
+            for b in fs {
+                worst = worst.min(meccano_core::geometry::dot(normals[*a], normals[*b]));
+            }
+        }
+        worst.clamp(-1.0, 1.0).acos().to_degrees()
+    };
+    let mut spreads: Vec<f64> = (0..n).filter(|&v| boundary[v]).map(spread).collect();
+    spreads.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let q = |p: f64| spreads[((spreads.len() - 1) as f64 * p) as usize];
+    println!("normal spread at boundary nodes: q50 {:.1} q90 {:.1} q99 {:.1} max {:.1}; > 90: {}", q(0.5), q(0.9), q(0.99), q(1.0), spreads.iter().filter(|&&s| s > 90.0).count());
+    // Where are the inverted ones?
+    let cube_kind = |q: [f64; 3]| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count();
+    let (qual, inv) = meccano_core::geometry::quality::mesh_quality(&out.points, &tets);
+    let _ = qual;
+    for (t, tet) in tets.iter().enumerate().filter(|(t, _)| inv[*t]) {
+        let kinds: Vec<usize> = tet.iter().map(|&v| if boundary[v as usize] { cube_kind(unit[v as usize]) } else { 0 }).collect();
+        let vol = meccano_core::geometry::quality::sigma(&tet.map(|v| out.points[v as usize]));
+        let uvol = meccano_core::geometry::quality::sigma(&tet.map(|v| unit[v as usize]));
+        let sp: Vec<String> = tet.iter().map(|&v| if boundary[v as usize] { format!("{:.0}", spread(v as usize)) } else { "-".into() }).collect();
+        println!("  inverted tet {t}: kinds {kinds:?} sigma {vol:.3e} unit sigma {uvol:.3e} spreads {sp:?} at {:?} unit {:?}", out.points[tet[0] as usize].map(|c| (c * 1000.0).round() / 1000.0), unit[tet[0] as usize]);
+    }
+}
+
+/// Mapped cube-grid triangles against the input surface normal at their mapped centroid.
+pub fn grid_folds(map: &meccano_core::param::CubeMap, sv: &[[f64; 3]], sf: &[[u32; 3]], n: usize) {
+    use meccano_core::geometry::{cross, dot, norm, sub};
+    let (gv, gf) = meccano_core::mesher::boundary_map::cube_surface_grid(n);
+    let user = |q: [f64; 3]| [0, 1, 2].map(|k| map.origin[k] + map.edge * q[k]);
+    let (pv, _) = map.pi(&gv.iter().map(|&q| user(q)).collect::<Vec<_>>()).unwrap();
+    let cents: Vec<[f64; 3]> = gf.iter().map(|t| user([0, 1, 2].map(|k| t.iter().map(|&i| gv[i as usize][k]).sum::<f64>() / 3.0))).collect();
+    let (_, tri) = map.pi(&cents).unwrap();
+    let on_edge = |q: [f64; 3]| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count() >= 2;
+    let (mut flips, mut flips_edge, mut bad60, mut bad60_edge) = (0, 0, 0, 0);
+    for (t, f) in gf.iter().enumerate() {
+        let p = f.map(|i| pv[i as usize]);
+        let nm = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        let it = tri[t] as usize;
+        let s = sf[it].map(|i| sv[i as usize]);
+        let ns = cross(sub(s[1], s[0]), sub(s[2], s[0]));
+        let c = dot(nm, ns) / (norm(nm) * norm(ns));
+        let edge = f.iter().any(|&i| on_edge(gv[i as usize]));
+        if c < 0.0 {
+            flips += 1;
+            flips_edge += edge as usize;
+        }
+        if c < 0.5 {
+            bad60 += 1;
+            bad60_edge += edge as usize;
+        }
+    }
+    let n_edge = gf.iter().filter(|f| f.iter().any(|&i| on_edge(gv[i as usize]))).count();
+    println!("grid n={n}: {} triangles ({n_edge} touch a cube edge); flipped vs surface {flips} ({flips_edge} at edges); >60 deg {bad60} ({bad60_edge} at edges)", gf.len());
+}
