@@ -104,7 +104,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     report["peak_memory_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     report["hausdorff_abs"] = h_abs
     report["hausdorff_rel"] = h_abs / out["diagonal"]
-    stats = {k: out[k] for k in ("eps", "forest_leaves", "chord_splits", "refine_rounds", "faces_tested",
+    stats = {k: out[k] for k in ("eps", "forest_leaves", "chord_splits", "untangle_retries", "refine_rounds", "faces_tested",
                                  "max_distance", "faces_at_level_cap", "inverted_after_mapping", "sus_sweeps",
                                  "sus_stop", "hausdorff_out_to_in", "hausdorff_in_to_out", "diagonal",
                                  "cube_origin", "cube_edge")}

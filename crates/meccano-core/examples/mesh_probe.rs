@@ -34,7 +34,7 @@ fn main() {
     let diag = bbox_diagonal(&s.v);
     let eps = Tolerance::Relative(eps_rel).absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
-    refine_to_tolerance(&mut forest, &map, &AdaptOptions { eps, min_level, max_level: 30, max_normal_angle: std::env::var("MAX_ANGLE").map_or(180.0, |a| a.parse().unwrap()) }, &mut |_, _| {}).unwrap();
+    refine_to_tolerance(&mut forest, &map, &AdaptOptions { eps, min_level, max_level: std::env::var("MAX_LEVEL").map_or(30, |a| a.parse().unwrap()), max_feature_level: 60, max_normal_angle: std::env::var("MAX_ANGLE").map_or(60.0, |a| a.parse().unwrap()), max_sample_ratio: 1.0 }, &mut |_, _| {}).unwrap();
     let leaves = forest.leaf_mesh();
     let layer = chord_layer(&leaves.points, &leaves.tets);
     let (unit, tets) = (layer.points, layer.tets);
@@ -66,6 +66,12 @@ fn main() {
     println!("sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
     for r in out.log.iter() {
         println!("  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} moved {}", r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.moved_nodes);
+    }
+    {
+        let bf0 = boundary_faces(&tets);
+        let h0 = meccano_core::geometry::distance::sampled_hausdorff(&placed, &bf0, &s.v, &s.f);
+        let h1 = meccano_core::geometry::distance::sampled_hausdorff(&out.points, &bf0, &s.v, &s.f);
+        println!("hausdorff before SUS {:?} after {:?} (diag {diag})", h0, h1);
     }
     // Mapped boundary faces: normals, and per node the largest angle between normals of faces
     // around it (a node whose faces fold by > 90 degrees has a thin or empty kernel).

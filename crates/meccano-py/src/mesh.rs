@@ -65,6 +65,7 @@ fn mesh_surface<'py>(
     d.set_item("eps", out.eps)?;
     d.set_item("forest_leaves", out.forest_leaves)?;
     d.set_item("chord_splits", out.chord_splits)?;
+    d.set_item("untangle_retries", out.untangle_retries)?;
     d.set_item("refine_rounds", out.adapt.rounds)?;
     d.set_item("faces_tested", out.adapt.faces_tested)?;
     d.set_item("max_distance", out.adapt.max_distance)?;

@@ -2,7 +2,7 @@
 //! surface: d(T) <= eps (Section 2, step 3). Each round tests only the boundary faces of the
 //! leaves the previous round created; the others passed already and did not change.
 
-use super::approximation::{normal_deviation, triangle_distance};
+use super::approximation::{normal_deviation, sampled_distance, SampleIndex};
 use super::boundary_map::BoundaryMap;
 use crate::bisection::Forest;
 use crate::error::Result;
@@ -21,6 +21,16 @@ pub struct AdaptOptions {
     /// (see [`normal_deviation`]); faces beyond it are refined whatever their d(T). 180
     /// switches the test off.
     pub max_normal_angle: f64,
+    /// A face is also refined when a surface sample (a vertex of the input) whose preimage lies
+    /// in it is farther from the mapped face than this many times the face's longest edge,
+    /// and farther than the distance scale of the tolerance, cbrt(eps) / 4. The ratio stays
+    /// below 1/2 across a crease, so sharp edges do not refine without end; the floor keeps
+    /// scan noise below the tolerance from refining either. Infinity switches it off.
+    pub max_sample_ratio: f64,
+    /// The level cap of that sample test, above `max_level`: a feature squeezed by the
+    /// parameterization (area ratios of 1e-7 on the bunny's ears) needs bisections far below
+    /// the size the other two tests settle at.
+    pub max_feature_level: u8,
 }
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -44,6 +54,8 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
         forest.refine_times(&forest.leaves(), opts.min_level, &mut ())?;
     }
     let cos_max = opts.max_normal_angle.to_radians().cos();
+    let samples = SampleIndex::new(&map.samples());
+    let floor = 0.25 * opts.eps.cbrt();
     // None = every leaf is a candidate (first round).
     let mut candidate: Option<Vec<bool>> = None;
     loop {
@@ -57,11 +69,14 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
             .par_iter()
             .map(|f| {
                 let tri = f.nodes.map(|n| forest.node_coords(n));
-                let over = triangle_distance(map, tri)? > opts.eps || normal_deviation(map, tri)? < cos_max;
-                Ok(over.then_some(f.leaf))
+                let level = forest.level(f.leaf);
+                let (d, far, longest) = sampled_distance(map, &samples, tri)?;
+                let coarse = level < opts.max_level && (d > opts.eps || normal_deviation(map, tri)? < cos_max);
+                let feature = level < opts.max_feature_level && far > (opts.max_sample_ratio * longest).max(floor);
+                Ok((coarse || feature).then_some(f.leaf))
             })
             .collect::<Result<_>>()?;
-        let mut marked: Vec<u32> = over.into_iter().flatten().filter(|&e| forest.level(e) < opts.max_level).collect();
+        let mut marked: Vec<u32> = over.into_iter().flatten().collect();
         marked.dedup();
         if marked.is_empty() {
             break;
@@ -73,12 +88,12 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
         candidate = Some(c);
         progress(stats.rounds, forest.n_leaves());
     }
-    let all: Vec<f64> = forest
+    let all: Vec<(f64, f64, f64)> = forest
         .boundary_faces()
         .par_iter()
-        .map(|f| triangle_distance(map, f.nodes.map(|n| forest.node_coords(n))))
+        .map(|f| sampled_distance(map, &samples, f.nodes.map(|n| forest.node_coords(n))))
         .collect::<Result<_>>()?;
-    stats.max_distance = all.iter().cloned().fold(0.0, f64::max);
-    stats.faces_at_level_cap = all.iter().filter(|&&d| d > opts.eps).count();
+    stats.max_distance = all.iter().map(|x| x.0).fold(0.0, f64::max);
+    stats.faces_at_level_cap = all.iter().filter(|&&(d, far, longest)| d > opts.eps || far > (opts.max_sample_ratio * longest).max(floor)).count();
     Ok(stats)
 }

@@ -4,7 +4,10 @@
 
 use super::boundary_map::BoundaryMap;
 use crate::error::{MeccanoError, Result};
-use crate::geometry::{cross, dot, sub, Point3};
+use crate::geometry::distance::closest_point_on_triangle;
+use crate::geometry::{cross, dot, norm, sub, Point3};
+use rstar::primitives::GeomWithData;
+use rstar::{RTree, AABB};
 
 /// Barycentric coordinates of the 7-point Gauss rule on a triangle (degree 5, Dunavant).
 const GAUSS_7: [[f64; 3]; 7] = [
@@ -61,6 +64,81 @@ pub fn normal_deviation(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64> 
         }
     }
     Ok(worst)
+}
+
+/// The map's sample points (see [`BoundaryMap::samples`]) by cube face, for finding those
+/// inside a boundary triangle.
+pub struct SampleIndex {
+    /// Per face (axis, side): the samples' two free coordinates, with the surface point's index.
+    faces: Vec<RTree<GeomWithData<[f64; 2], u32>>>,
+    surface: Vec<Point3>,
+}
+
+/// The face (axis, side) a unit-cube boundary triangle lies on.
+fn face_of(tri: &[Point3; 3]) -> Option<(usize, usize)> {
+    (0..3).find_map(|a| [0.0, 1.0].iter().position(|&c| tri.iter().all(|p| p[a] == c)).map(|side| (a, side)))
+}
+
+impl SampleIndex {
+    pub fn new(samples: &[(Point3, Point3)]) -> SampleIndex {
+        let mut per: Vec<Vec<GeomWithData<[f64; 2], u32>>> = vec![Vec::new(); 6];
+        for (i, (q, _)) in samples.iter().enumerate() {
+            for a in 0..3 {
+                for (side, c) in [0.0, 1.0].iter().enumerate() {
+                    if q[a] == *c {
+                        per[2 * a + side].push(GeomWithData::new([q[(a + 1) % 3], q[(a + 2) % 3]], i as u32));
+                    }
+                }
+            }
+        }
+        SampleIndex { faces: per.into_iter().map(RTree::bulk_load).collect(), surface: samples.iter().map(|s| s.1).collect() }
+    }
+
+    /// Surface points of the samples inside (or on) a unit-cube boundary triangle.
+    pub fn inside(&self, tri: &[Point3; 3]) -> Vec<Point3> {
+        let Some((a, side)) = face_of(tri) else { return Vec::new() };
+        let p = tri.map(|q| [q[(a + 1) % 3], q[(a + 2) % 3]]);
+        let lo = [0, 1].map(|k| p.iter().map(|x| x[k]).fold(f64::INFINITY, f64::min));
+        let hi = [0, 1].map(|k| p.iter().map(|x| x[k]).fold(f64::NEG_INFINITY, f64::max));
+        let det = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        if det == 0.0 {
+            return Vec::new();
+        }
+        let tol = 1e-12 * det.abs();
+        self.faces[2 * a + side]
+            .locate_in_envelope_intersecting(AABB::from_corners(lo, hi))
+            .filter(|s| {
+                let x = s.geom();
+                let edge = |i: usize, j: usize| ((p[j][0] - p[i][0]) * (x[1] - p[i][1]) - (p[j][1] - p[i][1]) * (x[0] - p[i][0])) * det.signum();
+                edge(0, 1) >= -tol && edge(1, 2) >= -tol && edge(2, 0) >= -tol
+            })
+            .map(|s| self.surface[s.data as usize])
+            .collect()
+    }
+}
+
+/// d(T) measured at the Gauss points and at the map's samples inside T (the largest |volume|
+/// of the tetrahedra formed by the mapped triangle and any of those points), and the largest
+/// distance of those samples from the mapped triangle, with the triangle's longest edge. The second
+/// catches what 7 Gauss points and a volume cannot: a small mapped triangle standing for a
+/// long feature (a bunny's ear tip, squeezed by the parameterization into a tiny corner of a
+/// cube face). See [`AdaptOptions`](super::adapt::AdaptOptions) for how the two are used.
+pub fn sampled_distance(map: &dyn BoundaryMap, samples: &SampleIndex, tri: [Point3; 3]) -> Result<(f64, f64, f64)> {
+    let d = triangle_distance(map, tri)?;
+    let inside = samples.inside(&tri);
+    if inside.is_empty() {
+        return Ok((d, 0.0, 0.0));
+    }
+    let [pa, pb, pc] = [map.map_point(tri[0])?, map.map_point(tri[1])?, map.map_point(tri[2])?];
+    let n = cross(sub(pb, pa), sub(pc, pa));
+    let longest = norm(sub(pb, pa)).max(norm(sub(pc, pb))).max(norm(sub(pa, pc)));
+    let (mut vol, mut far): (f64, f64) = (d, 0.0);
+    for &x in &inside {
+        vol = vol.max(dot(n, sub(x, pa)).abs() / 6.0);
+        // To the triangle, not its plane: a long thin feature can lie near the plane.
+        far = far.max(norm(sub(x, closest_point_on_triangle(x, pa, pb, pc).0)));
+    }
+    Ok((vol, far, longest))
 }
 
 /// The tolerance on d(T): an absolute volume, or a scale-free one relative to the cube of the

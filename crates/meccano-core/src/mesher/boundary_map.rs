@@ -24,6 +24,14 @@ pub trait BoundaryMap: Sync {
     /// Lower corner and edge length of the user's cube (placed inside the solid), which the
     /// output's parametric coordinates refer to.
     fn cube(&self) -> (Point3, f64);
+
+    /// Surface points whose preimages are known, as (unit-cube point, surface point): for a
+    /// triangulated surface its vertices. Refinement measures d(T) at those inside T too, so
+    /// a feature that falls between T's Gauss points (a thin ear squeezed into a corner of
+    /// the parameter domain) is not missed. Analytic maps have none.
+    fn samples(&self) -> Vec<(Point3, Point3)> {
+        Vec::new()
+    }
 }
 
 /// Distance of a unit-cube point from the cube's boundary surface (0 on it).
@@ -252,5 +260,9 @@ impl BoundaryMap for crate::param::CubeMap {
 
     fn cube(&self) -> (Point3, f64) {
         (self.origin, self.edge)
+    }
+
+    fn samples(&self) -> Vec<(Point3, Point3)> {
+        self.uvw.iter().copied().zip(self.v.iter().copied()).collect()
     }
 }

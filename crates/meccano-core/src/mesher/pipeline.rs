@@ -29,6 +29,12 @@ pub struct MeshOptions {
     pub max_level: u8,
     /// See [`AdaptOptions::max_normal_angle`].
     pub max_normal_angle: f64,
+    /// See [`AdaptOptions::max_sample_ratio`] and [`AdaptOptions::max_feature_level`].
+    pub max_sample_ratio: f64,
+    pub max_feature_level: u8,
+    /// How often the leaves of elements SUS leaves inverted are refined and the mesh mapped
+    /// again before giving up.
+    pub untangle_retries: usize,
     pub sus: SusOptions,
 }
 
@@ -40,12 +46,16 @@ impl Default for MeshOptions {
         // Graded meccano meshes need more sweeps than a smoothing pass: the last inverted
         // elements, pinned by folded boundary faces, go only once boundary nodes slide.
         let sus = SusOptions { max_sweeps: 300, stall_sweeps: 40, ..SusOptions::default() };
-        MeshOptions { tolerance: Tolerance::Relative(DEFAULT_EPS_REL), min_level: 9, max_level: 30, max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE, sus }
+        MeshOptions { tolerance: Tolerance::Relative(DEFAULT_EPS_REL), min_level: 9, max_level: 30, max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE, max_sample_ratio: DEFAULT_MAX_SAMPLE_RATIO, max_feature_level: 60, untangle_retries: 3, sus }
     }
 }
 
 /// Default bound on how far a mapped boundary face may turn from its mapped children.
-pub const DEFAULT_MAX_NORMAL_ANGLE: f64 = 60.0;
+pub const DEFAULT_MAX_NORMAL_ANGLE: f64 = 120.0;
+
+/// Default bound on the distance of an input vertex from the mapped face over it, in units
+/// of the face's longest edge.
+pub const DEFAULT_MAX_SAMPLE_RATIO: f64 = 1.0;
 
 /// Wall-clock seconds of each stage.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -76,6 +86,8 @@ pub struct MeshOutput {
     pub adapt: AdaptStats,
     pub forest_leaves: usize,
     pub chord_splits: usize,
+    /// Local refinements around elements left inverted before SUS succeeded.
+    pub untangle_retries: usize,
     pub inverted_after_mapping: usize,
     pub sus_sweeps: usize,
     pub sus_stop: StopReason,
@@ -103,25 +115,72 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let mut times = StageTimes::default();
     let diagonal = bbox_diagonal(surface_v);
     let eps = opts.tolerance.absolute(diagonal)?;
-    let (origin, edge) = map.cube();
-    let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
 
     // Cube meccano, 6 Kuhn tetrahedra, refinement until d(T) <= eps.
     let t = Instant::now();
     let cube = Polycube::new(&[[0, 0, 0]])?;
     let mut forest = cube.forest();
-    let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_normal_angle: opts.max_normal_angle }, &mut |r, n| progress("refine", r, n))?;
-    let leaves = forest.leaf_mesh();
+    let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_normal_angle: opts.max_normal_angle, max_sample_ratio: opts.max_sample_ratio, max_feature_level: opts.max_feature_level }, &mut |r, n| progress("refine", r, n))?;
     times.refine = t.elapsed().as_secs_f64();
+    let mut retries = 0;
+    loop {
+        let attempt = map_and_untangle(map, &forest, opts, &mut times, progress)?;
+        if attempt.outcome.valid() {
+            break finish(map, attempt, forest, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress);
+        }
+        // Elements pinned by a fold of the mapped boundary (a thin wedge of the solid, a cube
+        // edge across a sharp rim): halve h around them in the forest and map again.
+        let left = attempt.outcome.log.last().map_or(0, |r| r.inverted);
+        if retries == opts.untangle_retries {
+            return Err(MeccanoError::InvalidInput(format!(
+                "untangling failed: {left} of {} tetrahedra are still inverted after {} sweeps ({:?}) and {retries} local refinements around them; try a smaller tolerance",
+                attempt.tets.len(),
+                attempt.outcome.log.len() - 1,
+                attempt.outcome.stop
+            )));
+        }
+        let t = Instant::now();
+        let (_, inverted) = crate::geometry::quality::mesh_quality(&attempt.outcome.points, &attempt.tets);
+        let mut stuck: Vec<u32> = inverted.iter().enumerate().filter(|(_, &b)| b).map(|(t, _)| attempt.leaf_of_tet[t]).collect();
+        stuck.sort_unstable();
+        stuck.dedup();
+        stuck.retain(|&e| forest.is_leaf(e) && forest.level(e) + 3 <= opts.max_level);
+        if stuck.is_empty() {
+            return Err(MeccanoError::InvalidInput(format!("untangling failed: {left} of {} tetrahedra are still inverted and their leaves are at the level cap", attempt.tets.len())));
+        }
+        forest.refine_times(&stuck, 3, &mut ())?;
+        retries += 1;
+        times.refine += t.elapsed().as_secs_f64();
+        progress("refine", retries, forest.n_leaves());
+    }
+}
+
+/// One mapping of the forest's leaf mesh: chord layer, Pi on the boundary nodes, harmonic
+/// relocation, SUS.
+struct Attempt {
+    unit: Vec<Point3>,
+    tets: Vec<[u32; 4]>,
+    boundary: Vec<bool>,
+    /// Forest element id of each tetrahedron's leaf.
+    leaf_of_tet: Vec<u32>,
+    forest_leaves: usize,
+    chord_splits: usize,
+    outcome: crate::sus::sweep::SusOutcome,
+}
+
+fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
+    let (origin, edge) = map.cube();
+    let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
+    let leaves = forest.leaf_mesh();
     let forest_leaves = leaves.tets.len();
-    drop(forest);
 
     let t = Instant::now();
     let layer = chord_layer(&leaves.points, &leaves.tets);
     let leaf_of_tet: Vec<u32> = layer.leaf_of_tet.iter().map(|&i| leaves.leaf_ids[i as usize]).collect();
     drop(leaves);
+    let chord_splits = layer.splits.len();
     let (unit, tets) = (layer.points, layer.tets);
-    times.chords = t.elapsed().as_secs_f64();
+    times.chords += t.elapsed().as_secs_f64();
     progress("chords", 1, 1);
 
     // Boundary nodes onto the surface by Pi.
@@ -135,7 +194,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     for (&v, &x) in b_nodes.iter().zip(&mapped) {
         target[v as usize] = x;
     }
-    times.map_boundary = t.elapsed().as_secs_f64();
+    times.map_boundary += t.elapsed().as_secs_f64();
     progress("map", 1, 1);
 
     // Inner nodes: harmonic extension of the boundary displacement (user-cube positions, so
@@ -143,25 +202,40 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let t = Instant::now();
     let user: Vec<Point3> = unit.iter().map(|&q| to_user(q)).collect();
     let placed = harmonic_relocation(&user, &tets, &target, &boundary)?;
-    times.relocate = t.elapsed().as_secs_f64();
+    times.relocate += t.elapsed().as_secs_f64();
     progress("relocate", 1, 1);
 
     // SUS, boundary nodes sliding on the surface in their cube-face coordinates.
     let t = Instant::now();
     let chart = MeccanoChart::new(map, &unit, &tets, &boundary)?;
     let outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
-    times.sus = t.elapsed().as_secs_f64();
+    times.sus += t.elapsed().as_secs_f64();
     progress("sus", 1, 1);
+    Ok(Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome })
+}
+
+/// The parametric coordinates, the report and the output of a valid attempt.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    map: &dyn BoundaryMap,
+    attempt: Attempt,
+    forest: crate::bisection::Forest,
+    surface_v: &[Point3],
+    surface_f: &[[u32; 3]],
+    diagonal: f64,
+    eps: f64,
+    adapt: AdaptStats,
+    untangle_retries: usize,
+    mut times: StageTimes,
+    t_all: Instant,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<MeshOutput> {
+    drop(forest);
+    let (origin, edge) = map.cube();
+    let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
+    let Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome } = attempt;
     let inverted_after_mapping = outcome.log[0].inverted;
-    if !outcome.valid() {
-        let left = outcome.log.last().map_or(0, |r| r.inverted);
-        return Err(MeccanoError::InvalidInput(format!(
-            "untangling failed: {left} of {} tetrahedra are still inverted after {} sweeps ({:?}); try a smaller tolerance",
-            tets.len(),
-            outcome.log.len() - 1,
-            outcome.stop
-        )));
-    }
+    let chart = MeccanoChart::new(map, &unit, &tets, &boundary)?;
     let mut unit_final = unit;
     for &(v, u) in &outcome.parameters {
         unit_final[v as usize] = chart.cube_point(v, u);
@@ -185,7 +259,8 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         eps,
         adapt,
         forest_leaves,
-        chord_splits: layer.splits.len(),
+        chord_splits,
+        untangle_retries,
         inverted_after_mapping,
         sus_sweeps: outcome.log.len() - 1,
         sus_stop: outcome.stop,
@@ -198,14 +273,16 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     })
 }
 
-/// Pi as a SUS chart: a node inside a cube face slides in that face's two free coordinates;
-/// nodes on cube edges and corners stay fixed. A move is admissible only if it keeps the node
-/// strictly inside its face and every parametric tetrahedron around it positive, so the
-/// parametric mesh stays valid (the volume parameterization stays one-to-one).
+/// Pi as a SUS chart: a node inside a cube face slides in that face's two free coordinates, a
+/// node on a cube edge along the edge (its second parameter is unused), corner nodes stay
+/// fixed. A move is admissible only if it keeps the node strictly inside its face or edge and
+/// every parametric tetrahedron around it positive, so the parametric mesh stays valid (the
+/// volume parameterization stays one-to-one).
 pub struct MeccanoChart<'a> {
     map: &'a dyn BoundaryMap,
-    /// Per node: (axis, side) of its face, for face nodes.
-    face: Vec<Option<(usize, f64)>>,
+    /// Per node: its free axes on the cube boundary (one for an edge node, two for a face
+    /// node; the second of an edge node is usize::MAX), None for inner and corner nodes.
+    free: Vec<Option<[usize; 2]>>,
     /// Current unit-cube position of every node (bit patterns; updated by `moved`).
     unit: Vec<[AtomicU64; 3]>,
     submesh: Submeshes,
@@ -213,24 +290,30 @@ pub struct MeccanoChart<'a> {
 
 impl<'a> MeccanoChart<'a> {
     pub fn new(map: &'a dyn BoundaryMap, unit: &[Point3], tets: &[[u32; 4]], boundary: &[bool]) -> Result<MeccanoChart<'a>> {
-        let face = unit
+        let free = unit
             .iter()
             .zip(boundary)
             .map(|(q, &b)| {
-                let on: Vec<usize> = (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).collect();
-                (b && on.len() == 1).then(|| (on[0], q[on[0]]))
+                let loose: Vec<usize> = (0..3).filter(|&k| q[k] != 0.0 && q[k] != 1.0).collect();
+                match (b, loose.len()) {
+                    (true, 2) => Some([loose[0], loose[1]]),
+                    (true, 1) => Some([loose[0], usize::MAX]),
+                    _ => None,
+                }
             })
             .collect();
         let unit = unit.iter().map(|q| q.map(|c| AtomicU64::new(c.to_bits()))).collect();
-        Ok(MeccanoChart { map, face, unit, submesh: Submeshes::new(boundary.len(), tets)? })
+        Ok(MeccanoChart { map, free, unit, submesh: Submeshes::new(boundary.len(), tets)? })
     }
 
+    /// The unit-cube point of a sliding node at parameter u.
     pub fn cube_point(&self, node: u32, u: [f64; 2]) -> Point3 {
-        let (axis, side) = self.face[node as usize].expect("only face nodes have parameters");
-        let mut q = [0.0; 3];
-        q[axis] = side;
-        q[(axis + 1) % 3] = u[0];
-        q[(axis + 2) % 3] = u[1];
+        let axes = self.free[node as usize].expect("only boundary nodes off the corners have parameters");
+        let mut q = self.unit_of(node);
+        q[axes[0]] = u[0];
+        if axes[1] != usize::MAX {
+            q[axes[1]] = u[1];
+        }
         q
     }
 
@@ -241,9 +324,9 @@ impl<'a> MeccanoChart<'a> {
 
 impl BoundaryChart for MeccanoChart<'_> {
     fn parameter(&self, node: u32) -> Option<[f64; 2]> {
-        let (axis, _) = self.face[node as usize]?;
+        let axes = self.free[node as usize]?;
         let q = self.unit_of(node);
-        Some([q[(axis + 1) % 3], q[(axis + 2) % 3]])
+        Some([q[axes[0]], if axes[1] == usize::MAX { 0.5 } else { q[axes[1]] }])
     }
 
     fn point(&self, node: u32, u: [f64; 2]) -> Option<Point3> {

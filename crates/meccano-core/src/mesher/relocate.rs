@@ -1,11 +1,16 @@
 //! Relocation of inner nodes after the boundary nodes are mapped onto the surface: the inner
-//! displacement is the discrete harmonic extension of the boundary displacement.
+//! displacement is the discrete harmonic extension of the boundary displacement, with the P1
+//! finite-element Laplacian of the mesh before the move (in the meccano). The graph Laplacian
+//! (every edge weight 1) decays over a number of edges, not a distance: on a graded meccano
+//! mesh the whole boundary motion was taken up by the few thin layers of small elements at
+//! the surface, which came out crushed (nefertiti, 2e-8: 4,988 of 64,590 inverted after the
+//! relocation).
 //!
 //! The mapped mesh is tangled near the boundary; moving inner nodes by a smooth extension of
 //! the boundary motion undoes most of it before the optimizer starts (paper, Section 2).
 
 use crate::error::{MeccanoError, Result};
-use crate::geometry::Point3;
+use crate::geometry::{cross, dot, sub, Point3};
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
@@ -18,7 +23,8 @@ use faer::{Mat, Side};
 ///   target    #P by 3, the new positions; only the entries of fixed nodes are read
 ///   fixed     #P bools, true for nodes whose new position is prescribed (the boundary)
 /// Output: #P by 3 positions, equal to `target` on fixed nodes; every free node moves by the
-/// solution u of the graph-Laplacian problem  sum_{j ~ i} (u_i - u_j) = 0.
+/// solution u of  sum_{j ~ i} w_ij (u_i - u_j) = 0, w_ij = -integral of grad phi_i . grad phi_j
+/// over the mesh at `points` (P1 stiffness; the cotangent weights in 3-D).
 ///
 /// A free node with no path to a fixed node makes the system singular: that is an error
 /// (a disconnected piece of mesh), not a silent zero.
@@ -27,12 +33,8 @@ pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point
     if target.len() != n || fixed.len() != n {
         return Err(MeccanoError::BadShape { what: "target and fixed", expected: format!("{n} rows"), got: format!("{} and {}", target.len(), fixed.len()) });
     }
-    let mut edges: Vec<(u32, u32)> = tets
-        .iter()
-        .flat_map(|t| [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)].map(|(a, b)| (t[a].min(t[b]), t[a].max(t[b]))))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
+    let weighted = stiffness_weights(points, tets)?;
+    let edges: Vec<(u32, u32)> = weighted.iter().map(|&(a, b, _)| (a, b)).collect();
 
     if let Some(v) = first_unreachable_free_node(n, &edges, fixed) {
         return Err(MeccanoError::InvalidInput(format!(
@@ -62,22 +64,22 @@ pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point
     let mut trip = Vec::with_capacity(2 * edges.len() + m);
     let mut degree = vec![0.0f64; m];
     let mut rhs = Mat::<f64>::zeros(m, 3);
-    for &(a, b) in &edges {
+    for &(a, b, w) in &weighted {
         let (a, b) = (a as usize, b as usize);
         for (i, j) in [(a, b), (b, a)] {
             if fixed[i] {
                 continue;
             }
             let si = slot[i] as usize;
-            degree[si] += 1.0;
+            degree[si] += w;
             if fixed[j] {
                 let d = disp(j);
                 for k in 0..3 {
-                    rhs[(si, k)] += d[k];
+                    rhs[(si, k)] += w * d[k];
                 }
             } else if i < j {
                 // Lower triangle only: the Cholesky factorization reads one side.
-                trip.push(Triplet::new(slot[j] as usize, si, -1.0));
+                trip.push(Triplet::new(slot[j] as usize, si, -w));
             }
         }
     }
@@ -98,6 +100,40 @@ pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point
     }
     if out.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
         return Err(MeccanoError::InvalidInput("inner-node relocation produced non-finite positions".into()));
+    }
+    Ok(out)
+}
+
+/// The mesh's edges with their P1 stiffness weights w_ab = -K_ab (sorted, each once).
+/// Errors on a degenerate tetrahedron (its gradients do not exist).
+fn stiffness_weights(points: &[Point3], tets: &[[u32; 4]]) -> Result<Vec<(u32, u32, f64)>> {
+    let mut entries: Vec<(u32, u32, f64)> = Vec::with_capacity(6 * tets.len());
+    for (t, tet) in tets.iter().enumerate() {
+        let x = tet.map(|v| points[v as usize]);
+        let e = [1, 2, 3].map(|i| sub(x[i], x[0]));
+        let det = dot(e[0], cross(e[1], e[2]));
+        if !(det.abs() > 0.0) || !det.is_finite() {
+            return Err(MeccanoError::InvalidInput(format!("inner-node relocation: tetrahedron {t} is degenerate in the meccano")));
+        }
+        // Gradients of the barycentric functions: rows of the inverse of [e1 e2 e3]^T.
+        let g1 = cross(e[1], e[2]).map(|c| c / det);
+        let g2 = cross(e[2], e[0]).map(|c| c / det);
+        let g3 = cross(e[0], e[1]).map(|c| c / det);
+        let g0 = [0, 1, 2].map(|k| -(g1[k] + g2[k] + g3[k]));
+        let g = [g0, g1, g2, g3];
+        let vol = det.abs() / 6.0;
+        for (i, j) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+            let (a, b) = (tet[i].min(tet[j]), tet[i].max(tet[j]));
+            entries.push((a, b, -vol * dot(g[i], g[j])));
+        }
+    }
+    entries.sort_unstable_by(|x, y| (x.0, x.1).cmp(&(y.0, y.1)));
+    let mut out: Vec<(u32, u32, f64)> = Vec::with_capacity(entries.len() / 4);
+    for (a, b, w) in entries {
+        match out.last_mut() {
+            Some(last) if last.0 == a && last.1 == b => last.2 += w,
+            _ => out.push((a, b, w)),
+        }
     }
     Ok(out)
 }

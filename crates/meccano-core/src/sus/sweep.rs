@@ -299,7 +299,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                 stop = StopReason::Converged;
                 break;
             }
-        } else if since_best >= opts.stall_sweeps {
+        } else if since_best >= opts.stall_sweeps || (chart.is_some() && !rescue && since_best >= (opts.stall_sweeps / 4).max(5)) {
             if chart.is_some() && !rescue {
                 // Stalled with the boundary held: the elements left are pinned by folded
                 // boundary faces; let the sliding nodes around them move too.
