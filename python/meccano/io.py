@@ -1,9 +1,11 @@
 """Reading and writing meshes (meshio underneath); outputs are written atomically."""
 from __future__ import annotations
 
+import contextlib
 import io as _stdio
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +51,7 @@ class _PlyHeaderGuard(_stdio.BytesIO):
         return line
 
 
-def read_ply(path):
+def _read_ply(path):
     """meshio's PLY reader on a header-guarded copy of the file (see _PlyHeaderGuard)."""
     # meshio exports only read() for PLY, which opens the file itself.
     from meshio.ply._ply import read_buffer
@@ -57,41 +59,74 @@ def read_ply(path):
     return read_buffer(_PlyHeaderGuard(Path(path).read_bytes()))
 
 
-def read_meshio(path):
-    """meshio.read with every failure turned into a MeshReadError naming the file.
+def read_meshio(path, error=MeshReadError, what="a mesh"):
+    """Read a file with meshio, every failure turned into a typed error naming the file.
 
-    meshio raises many exception types on malformed files, prints to stdout and, when no reader
-    accepts a file, calls sys.exit; none of that may reach a user of meccano."""
-    import contextlib
+    This is the one way meccano reads through meshio: meshio raises many exception types on
+    malformed files, prints to stdout/stderr, warns, hangs on a PLY file cut inside its header,
+    and, when no reader accepts a file, calls sys.exit; none of that may reach a user of meccano.
+    The file is only read.
 
+    Inputs:
+      path   file to read; the format follows its ending as in meshio.read (a .msh file is tried
+             as every format meshio knows for .msh)
+      error  MeshReadError subclass to raise
+      what   what the file was meant to be, for the message ("a mesh", "a STL surface", ...)
+    Outputs:
+      points #P by 3 float64, C-contiguous (2D points get z = 0)
+      cells  list of meshio CellBlock, as meshio read them (see cell_indices)
+    """
     import meshio
 
     path = Path(path)
     if not path.is_file():
-        raise MeshReadError(f"{path}: no such file")
-    chatter = _stdio.StringIO()
+        raise error(f"{path}: no such file")
+    reasons = _stdio.StringIO()
     try:
-        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
-            return read_ply(path) if path.suffix.lower() == ".ply" else meshio.read(path)
+        with contextlib.redirect_stdout(reasons), contextlib.redirect_stderr(_stdio.StringIO()), \
+                warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            m = _read_ply(path) if path.suffix.lower() == ".ply" else meshio.read(path)
+            pts = np.asarray(m.points, dtype=np.float64)
     except (Exception, SystemExit) as e:
-        why = str(e) if not isinstance(e, SystemExit) else chatter.getvalue().strip().replace("\n", " ")
-        raise MeshReadError(f"{path}: cannot read as a mesh ({why or type(e).__name__})") from None
+        if isinstance(e, SystemExit):
+            # Before exiting meshio prints each format reader's ReadError to stdout, then a
+            # line-wrapped summary to stderr; the former says what is wrong.
+            why = "; ".join(line.strip() for line in reasons.getvalue().splitlines() if line.strip())
+            why = why or f"meshio's {path.suffix.lower() or 'format'} reader rejected it without a reason"
+        else:
+            why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+        raise error(f"{path}: cannot read as {what} ({why})") from None
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3):
+        raise error(f"{path}: points must be N by 3, got shape {pts.shape}")
+    if pts.shape[1] == 2:
+        pts = np.hstack([pts, np.zeros((len(pts), 1))])
+    return np.ascontiguousarray(pts), m.cells
+
+
+def cell_indices(path, cells, corners, error=MeshReadError):
+    """The vertex indices of meshio cell blocks as one #C by corners int64 array.
+
+    A damaged file can give cell arrays of the wrong type or length; that is a typed error naming
+    the file, not a numpy exception. Index range is not checked here (the callers report it).
+    """
+    try:
+        return np.vstack([np.asarray(c.data).astype(np.int64).reshape(-1, corners) for c in cells]
+                         or [np.zeros((0, corners), dtype=np.int64)])
+    except (ValueError, TypeError, IndexError, OverflowError) as e:
+        kinds = ", ".join(sorted({c.type for c in cells}))
+        raise error(f"{path}: malformed {kinds} cells ({type(e).__name__}: {e})") from None
 
 
 def read_tet_mesh(path):
     """Read any meshio-readable tetrahedral mesh. Returns (points #P by 3, tets #T by 4)."""
     path = Path(path)
-    m = read_meshio(path)
-    tets = [c.data for c in m.cells if c.type == "tetra"]
+    pts, cells = read_meshio(path)
+    tets = [c for c in cells if c.type == "tetra"]
     if not tets:
-        kinds = ", ".join(sorted({c.type for c in m.cells})) or "none"
+        kinds = ", ".join(sorted({c.type for c in cells})) or "none"
         raise MeshReadError(f"{path}: no tetrahedra in this file (cell types: {kinds})")
-    pts = np.asarray(m.points, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-        raise MeshReadError(f"{path}: points must be N by 3, got shape {pts.shape}")
-    if pts.shape[1] == 2:
-        pts = np.hstack([pts, np.zeros((len(pts), 1))])
-    return pts, np.vstack(tets).astype(np.int64)
+    return pts, cell_indices(path, tets, 4)
 
 
 def write_tet_mesh(path, points, tets, point_data=None, cell_data=None):

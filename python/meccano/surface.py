@@ -18,7 +18,7 @@ import numpy as np
 
 from . import _core
 from ._core import MeccanoError
-from .io import MeshReadError, atomic_output, read_ply
+from .io import MeshReadError, atomic_output, cell_indices, read_meshio
 
 SURFACE_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".vtk", ".vtu")
 DEFAULT_MERGE_TOLERANCE = 1e-7
@@ -207,36 +207,8 @@ def read_surface_arrays(path):
             return read(str(path))
         except MeccanoError as e:
             raise SurfaceReadError(str(e)) from None
-    return _read_with_meshio(path)
-
-
-def _read_with_meshio(path: Path):
-    import warnings
-
-    import meshio
-
-    # The format's own reader, not meshio.read: on a ReadError meshio.read prints and calls
-    # sys.exit(1) (meshio 5.3), which no caller can handle as an error.
-    reader = {".stl": meshio.stl.read, ".ply": read_ply, ".vtk": meshio.vtk.read,
-              ".vtu": meshio.vtu.read}[path.suffix.lower()]
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            m = reader(str(path))
-            pts = np.asarray(m.points, dtype=np.float64)
-    except Exception as e:  # meshio raises many types on bad files; the user needs file and reason
-        reason = str(e) or type(e).__name__
-        raise SurfaceReadError(f"{path}: cannot read as a {path.suffix.lower()[1:].upper()} surface "
-                               f"({type(e).__name__}: {reason})") from None
-    if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-        raise SurfaceReadError(f"{path}: points must be N by 3, got shape {pts.shape}")
-    if pts.shape[1] == 2:
-        pts = np.hstack([pts, np.zeros((len(pts), 1))])
-    pts = np.ascontiguousarray(pts)
-    try:
-        tris, quads = _triangles_of(path, pts, m.cells)
-    except (ValueError, TypeError, IndexError) as e:  # malformed cell arrays from a damaged file
-        raise SurfaceReadError(f"{path}: malformed cells ({type(e).__name__}: {e})") from None
+    pts, cells = read_meshio(path, SurfaceReadError, f"a {suffix[1:].upper()} surface")
+    tris, quads = _triangles_of(path, pts, cells)
     f = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
     return pts, np.ascontiguousarray(f), quads
 
@@ -246,19 +218,19 @@ def _triangles_of(path, pts, cells):
     rejected. Returns (list of #T by 3 int64 arrays, number of quads)."""
     tris, quads = [], 0
     for c in cells:
-        data = np.asarray(c.data)
         if c.type == "triangle":
-            tris.append(data.astype(np.int64).reshape(-1, 3))
+            tris.append(cell_indices(path, [c], 3, SurfaceReadError))
         elif c.type == "quad":
-            q = data.astype(np.int64).reshape(-1, 4)
+            q = cell_indices(path, [c], 4, SurfaceReadError)
             try:
-                tris.append(_core.split_quads(pts, np.ascontiguousarray(q)))
+                tris.append(_core.split_quads(pts, q))
             except MeccanoError as e:
                 raise SurfaceReadError(f"{path}: {e}") from None
             quads += len(q)
         elif c.type in ("vertex", "line", "line3"):
             continue  # points and wire edges carry no surface
         elif c.type.startswith("polygon"):
+            data = np.asarray(c.data)
             n = data.shape[1] if data.ndim == 2 else "several"
             raise SurfaceReadError(f"{path}: {len(data)} polygons with {n} corners; only triangles and quads are "
                                    "accepted (triangulate the polygons first)")
