@@ -57,6 +57,9 @@ fn main() {
     if let Ok(e) = std::env::var("SUS_EPS") {
         opts.epsilon = e.parse().unwrap();
     }
+    if let Ok(e) = std::env::var("SUS_TOL") {
+        opts.tolerance = e.parse().unwrap();
+    }
     if let Ok(e) = std::env::var("SUS_SWEEPS") {
         opts.max_sweeps = e.parse().unwrap();
         opts.stall_sweeps = 40;

@@ -7,6 +7,7 @@ success, 2 for a surface ``meccano check`` rejects or bad options.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -35,6 +36,10 @@ def add_parser(sub):
 
 def run(args) -> int:
     v, f, _ = read_surface_arrays(args.surface)
+    # Output folders first: a typo in a path should not cost a meshing run.
+    for out in (args.output, args.report, args.png):
+        if out:
+            Path(out).parent.mkdir(parents=True, exist_ok=True)
     try:
         res = mesh(v, f, eps=args.eps, eps_rel=args.eps_rel, fill_holes=args.fill_holes,
                    min_level=args.min_level, progress=not args.quiet)

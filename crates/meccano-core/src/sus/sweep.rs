@@ -34,6 +34,9 @@ use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::time::Instant;
 
+/// Below one inverted element in this many, tangled sweeps visit only the nodes near them.
+const FEW_INVERTED: usize = 200;
+
 /// What happens to the nodes on the mesh boundary.
 #[derive(Clone, Copy)]
 pub enum BoundaryMode<'a> {
@@ -220,7 +223,21 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     for sweep in 1..=opts.max_sweeps {
         let start = Instant::now();
         let state = sweep_state(&pts, tets, &submesh, &moving, &has_moving, &quality, &inverted, opts);
-        if state.delta > 0.0 || opts.wake_fraction <= 0.0 {
+        let n_inverted = log.last().map_or(0, |r| r.inverted);
+        if state.delta > 0.0 && n_inverted * FEW_INVERTED < tets.len() {
+            // A few inverted elements left: untangle around them only (two rings of nodes)
+            // instead of sweeping the whole mesh for each of the last sweeps.
+            awake.iter_mut().for_each(|a| *a = false);
+            for tet in tets.iter().zip(&inverted).filter(|(_, &inv)| inv).map(|(t, _)| t) {
+                for &v in tet {
+                    for &w in submesh.opposite(v).iter().flatten().chain(std::iter::once(&v)) {
+                        awake[w as usize] = true;
+                        submesh.opposite(w).iter().flatten().for_each(|&x| awake[x as usize] = true);
+                    }
+                }
+            }
+        } else if state.delta > 0.0 || opts.wake_fraction <= 0.0 || log.last().is_some_and(|r| r.delta > 0.0) {
+            // (and the first smoothing sweep after untangling starts from every node)
             awake.iter_mut().for_each(|a| *a = true);
         }
         if rescue {
@@ -294,8 +311,10 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
             since_best += 1;
         }
         if rec.inverted == 0 {
+            // Converged only on a smoothing sweep (delta = 0): the sweep that untangles the
+            // last element barely moves the mean, and stopping there skipped smoothing.
             let mean = rec.mean_q1_or_q2(opts.metric);
-            if (mean - prev_mean).abs() < opts.tolerance * prev_mean.abs() || moved_nodes == 0 {
+            if state.delta == 0.0 && ((mean - prev_mean).abs() < opts.tolerance * prev_mean.abs() || moved_nodes == 0) {
                 stop = StopReason::Converged;
                 break;
             }
