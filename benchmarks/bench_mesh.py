@@ -41,7 +41,8 @@ def run_meccano(surface, eps_rel, extra=()):
         r = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
         if r.returncode != 0:
-            raise SystemExit(f"meccano mesh failed on {surface}: {r.stderr}")
+            # A failed size is a result too: printed, and the others still run.
+            return {"failed": r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"}, wall
         return json.loads(rep.read_text()), wall
 
 
@@ -61,6 +62,9 @@ def run_tetgen(surface, fill_holes=False, switches="pq1.2Y"):
 
 
 def show(title, rep):
+    if "failed" in rep:
+        print(f"{title}: FAILED: {rep['failed']}\n")
+        return
     print(format_quality_table(rep, title=title))
     if "times" in rep:
         print("  stage times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in rep["times"].items()))
@@ -71,23 +75,28 @@ def show(title, rep):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--eps-rel", type=float, nargs=3, default=[8e-8, 3e-8, 2e-8])
-    ap.add_argument("--bunny-eps-rel", type=float, default=2e-7)
+    # Measured on nefertiti: 5e-9 gives about 140k tetrahedra, 5.5e-10 about 500k.
+    ap.add_argument("--eps-rel", type=float, nargs=3, default=[2.5e-9, 5.5e-10, 3.5e-10])
+    ap.add_argument("--bunny-eps-rel", type=float, default=3e-8)
     args = ap.parse_args()
     print(f"threads: RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, cores {os.cpu_count()}\n")
     nef = DATA / "nefertiti.obj"
     results = []
     for r in args.eps_rel:
         rep, wall = run_meccano(nef, r)
-        show(f"meccano nefertiti --eps-rel {r:g} ({rep['times']['total']:.2f} s)", rep)
+        show(f"meccano nefertiti --eps-rel {r:g} ({wall:.2f} s wall)", rep)
         results.append((r, rep))
     tg_rep, tg_s = run_tetgen(nef)
     show(f"TetGen -pq1.2Y nefertiti ({tg_s:.2f} s)", tg_rep)
     b_rep, _ = run_meccano(DATA / "stanford-bunny.obj", args.bunny_eps_rel, ["--fill-holes"])
-    show(f"meccano bunny --fill-holes --eps-rel {args.bunny_eps_rel:g} ({b_rep['times']['total']:.2f} s)", b_rep)
+    show(f"meccano bunny --fill-holes --eps-rel {args.bunny_eps_rel:g}", b_rep)
     tb_rep, tb_s = run_tetgen(DATA / "stanford-bunny.obj", fill_holes=True)
     show(f"TetGen -pq1.2Y bunny ({tb_s:.2f} s)", tb_rep)
     mid = results[1][1]
+    if "failed" in mid:
+        print(f"meccano_s=failed ({mid['failed']})")
+        print(f"tetgen_s={tg_s:.3f}")
+        return
     print(f"meccano_s={mid['times']['total']:.3f}")
     print(f"tetgen_s={tg_s:.3f}")
     print(f"time_ratio={mid['times']['total'] / tg_s:.3f}")
@@ -95,6 +104,7 @@ def main() -> None:
     print(f"mean_q1={mid['q1']['mean']:.4f}")
     print(f"inverted={mid['inverted']}")
     print(f"hausdorff_rel={mid['hausdorff_rel']:.5f}")
+    print(f"peak_bytes_per_tet={mid['peak_memory_bytes'] / mid['tets']:.0f}")
 
 
 if __name__ == "__main__":

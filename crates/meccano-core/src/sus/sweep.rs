@@ -521,7 +521,9 @@ impl LocalProblem<2> for SlidingNode<'_> {
     }
     fn admissible(&self, y: &[f64; 2]) -> bool {
         match self.chart.point(self.ctx.node, *y) {
-            Some(x) => self.ctx.admissible_at(x) && self.faces_keep_side(x),
+            // While tangled (the rescue phase) a folded boundary face must be free to flip
+            // back; on a valid mesh no boundary face may fold over.
+            Some(x) => self.ctx.admissible_at(x) && (self.ctx.delta > 0.0 || self.faces_keep_side(x)),
             None => false,
         }
     }
