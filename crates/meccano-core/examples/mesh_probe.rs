@@ -26,7 +26,8 @@ fn main() {
     let map = parameterize(&s.v, &s.f, &Default::default()).unwrap();
     println!("param {:.2}s", t.elapsed().as_secs_f64());
     for n in [16, 32, 64, 128] {
-        grid_folds(&map, &s.v, &s.f, n);
+        let (folded, at_edges) = meccano_core::param::distortion::folded_on_grid(&map, &s.v, &s.f, n).unwrap();
+        println!("grid n={n}: {folded} mapped triangles folded against the surface ({at_edges} touch a cube edge)");
     }
     if std::env::var("GRID_ONLY").is_ok() {
         return;
@@ -119,33 +120,3 @@ fn main() {
     }
 }
 
-/// Mapped cube-grid triangles against the input surface normal at their mapped centroid.
-pub fn grid_folds(map: &meccano_core::param::CubeMap, sv: &[[f64; 3]], sf: &[[u32; 3]], n: usize) {
-    use meccano_core::geometry::{cross, dot, norm, sub};
-    let (gv, gf) = meccano_core::mesher::boundary_map::cube_surface_grid(n);
-    let user = |q: [f64; 3]| [0, 1, 2].map(|k| map.origin[k] + map.edge * q[k]);
-    let (pv, _) = map.pi(&gv.iter().map(|&q| user(q)).collect::<Vec<_>>()).unwrap();
-    let cents: Vec<[f64; 3]> = gf.iter().map(|t| user([0, 1, 2].map(|k| t.iter().map(|&i| gv[i as usize][k]).sum::<f64>() / 3.0))).collect();
-    let (_, tri) = map.pi(&cents).unwrap();
-    let on_edge = |q: [f64; 3]| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count() >= 2;
-    let (mut flips, mut flips_edge, mut bad60, mut bad60_edge) = (0, 0, 0, 0);
-    for (t, f) in gf.iter().enumerate() {
-        let p = f.map(|i| pv[i as usize]);
-        let nm = cross(sub(p[1], p[0]), sub(p[2], p[0]));
-        let it = tri[t] as usize;
-        let s = sf[it].map(|i| sv[i as usize]);
-        let ns = cross(sub(s[1], s[0]), sub(s[2], s[0]));
-        let c = dot(nm, ns) / (norm(nm) * norm(ns));
-        let edge = f.iter().any(|&i| on_edge(gv[i as usize]));
-        if c < 0.0 {
-            flips += 1;
-            flips_edge += edge as usize;
-        }
-        if c < 0.5 {
-            bad60 += 1;
-            bad60_edge += edge as usize;
-        }
-    }
-    let n_edge = gf.iter().filter(|f| f.iter().any(|&i| on_edge(gv[i as usize]))).count();
-    println!("grid n={n}: {} triangles ({n_edge} touch a cube edge); flipped vs surface {flips} ({flips_edge} at edges); >60 deg {bad60} ({bad60_edge} at edges)", gf.len());
-}

@@ -123,6 +123,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_normal_angle: opts.max_normal_angle, max_sample_ratio: opts.max_sample_ratio, max_feature_level: opts.max_feature_level }, &mut |r, n| progress("refine", r, n))?;
     times.refine = t.elapsed().as_secs_f64();
     let mut retries = 0;
+    let mut best_left: Option<usize> = None;
     loop {
         let attempt = map_and_untangle(map, &forest, opts, &mut times, progress)?;
         if attempt.outcome.valid() {
@@ -131,7 +132,11 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         // Elements pinned by a fold of the mapped boundary (a thin wedge of the solid, a cube
         // edge across a sharp rim): halve h around them in the forest and map again.
         let left = attempt.outcome.log.last().map_or(0, |r| r.inverted);
-        if retries == opts.untangle_retries {
+        // Stop when a retry did not help: refining around a sharp concave crease of the input
+        // can leave more elements pinned than before (nefertiti 2.5e-9: 1 -> 87 in 3 retries).
+        let worse = best_left.is_some_and(|b| left >= b);
+        best_left = Some(best_left.map_or(left, |b: usize| b.min(left)));
+        if retries == opts.untangle_retries || worse {
             return Err(MeccanoError::InvalidInput(format!(
                 "untangling failed: {left} of {} tetrahedra are still inverted after {} sweeps ({:?}) and {retries} local refinements around them; try a smaller tolerance",
                 attempt.tets.len(),

@@ -113,3 +113,29 @@ mod tests {
         assert!(conformal_distortion(x, [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]).is_infinite());
     }
 }
+
+/// Folds of Pi's piecewise-linear interpolant on an n x n grid per cube face: grid triangles
+/// whose mapped normal points against the input surface's normal at their mapped centroid.
+/// No tetrahedron behind such a boundary face survives the mapping.
+///
+/// Inputs: the map, the input surface (V, F) it was built on, n.
+/// Output: (folded triangles, those of them touching a cube edge).
+pub fn folded_on_grid(m: &super::CubeMap, v: &[Point3], f: &[[u32; 3]], n: usize) -> crate::error::Result<(usize, usize)> {
+    let (gv, gf) = crate::mesher::boundary_map::cube_surface_grid(n);
+    let user = |q: Point3| [0, 1, 2].map(|k| m.origin[k] + m.edge * q[k]);
+    let (pv, _) = m.pi(&gv.iter().map(|&q| user(q)).collect::<Vec<_>>())?;
+    let centroids: Vec<Point3> = gf.iter().map(|t| user([0, 1, 2].map(|k| t.iter().map(|&i| gv[i as usize][k]).sum::<f64>() / 3.0))).collect();
+    let (_, input_tri) = m.pi(&centroids)?;
+    let on_edge = |q: Point3| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count() >= 2;
+    let (mut folded, mut at_edges) = (0, 0);
+    for (t, &it) in gf.iter().zip(&input_tri) {
+        let p = t.map(|i| pv[i as usize]);
+        let s = f[it as usize].map(|i| v[i as usize]);
+        if dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), cross(sub(s[1], s[0]), sub(s[2], s[0]))) < 0.0 {
+            folded += 1;
+            at_edges += t.iter().any(|&i| on_edge(gv[i as usize])) as usize;
+        }
+    }
+    Ok((folded, at_edges))
+}
+

@@ -180,29 +180,11 @@ fn bad_surfaces_are_refused() {
     assert!(matches!(parameterize(&v, &f, &ParamOptions::default()), Err(MeccanoError::InvalidInput(m)) if m.contains("not closed")));
 }
 
-/// Mapped cube-grid triangles whose normal points against the surface's at their mapped
-/// centroid: folds of the piecewise-linear interpolant of Pi, which no tetrahedron behind them
-/// survives. With zig-zag patch boundaries fandisk had 2 on a 16-per-side grid and 25 on a
-/// 64-per-side one, nearly all at the cube's edges; exact boundaries leave none.
-fn folded_grid_triangles(m: &CubeMap, v: &[Point3], f: &[[u32; 3]], n: usize) -> usize {
-    use crate::geometry::{cross, dot};
-    let (gv, gf) = crate::mesher::boundary_map::cube_surface_grid(n);
-    let user = |q: Point3| [0, 1, 2].map(|k| m.origin[k] + m.edge * q[k]);
-    let (pv, _) = m.pi(&gv.iter().map(|&q| user(q)).collect::<Vec<_>>()).unwrap();
-    let centroids: Vec<Point3> = gf.iter().map(|t| user([0, 1, 2].map(|k| t.iter().map(|&i| gv[i as usize][k]).sum::<f64>() / 3.0))).collect();
-    let (_, input_tri) = m.pi(&centroids).unwrap();
-    gf.iter()
-        .zip(&input_tri)
-        .filter(|(t, &it)| {
-            let p = t.map(|i| pv[i as usize]);
-            let s = f[it as usize].map(|i| v[i as usize]);
-            dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), cross(sub(s[1], s[0]), sub(s[2], s[0]))) < 0.0
-        })
-        .count()
-}
-
+/// With zig-zag patch boundaries fandisk had 2 folded grid triangles at 16 per side and 25 at
+/// 64, nearly all at the cube's edges; exact boundaries leave none.
 #[test]
 fn exact_patch_boundaries_leave_no_folded_mapped_triangle() {
+    let folded_grid_triangles = |m: &CubeMap, v: &[Point3], f: &[[u32; 3]], n: usize| distortion::folded_on_grid(m, v, f, n).unwrap().0;
     let (v, f) = surface("fandisk");
     let m = parameterize(&v, &f, &ParamOptions::default()).unwrap();
     assert!(m.is_bijective());
