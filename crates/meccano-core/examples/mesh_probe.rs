@@ -32,6 +32,18 @@ fn main() {
     if std::env::var("GRID_ONLY").is_ok() {
         return;
     }
+    if std::env::var("PIPELINE").is_ok() {
+        let opts = meccano_core::mesher::pipeline::MeshOptions { tolerance: Tolerance::Relative(eps_rel), ..Default::default() };
+        let t = Instant::now();
+        match meccano_core::mesher::pipeline::mesh_solid(&map, &s.v, &s.f, &opts, &mut |_, _, _| {}) {
+            Ok(o) => println!(
+                "pipeline: {} tets, inverted {}, min q1 {:.4}, mean q1 {:.4}, retries {}, sweeps {}, hausdorff {:?} / {:.1}, {:.1} s",
+                o.tets.len(), o.report.quality.inverted, o.report.quality.q1.min, o.report.quality.q1.mean, o.untangle_retries, o.sus_sweeps, o.hausdorff, o.diagonal, t.elapsed().as_secs_f64()
+            ),
+            Err(e) => println!("pipeline failed: {e} ({:.1} s)", t.elapsed().as_secs_f64()),
+        }
+        return;
+    }
     let diag = bbox_diagonal(&s.v);
     let eps = Tolerance::Relative(eps_rel).absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
