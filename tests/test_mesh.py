@@ -208,3 +208,9 @@ def test_same_mesh_with_one_and_two_threads(tmp_path):
         digests.append(hashlib.sha256(m.points.tobytes() + m.cells_dict["tetra"].tobytes()
                                       + m.point_data["parametric"].tobytes()).hexdigest())
     assert digests[0] == digests[1]
+
+
+def test_a_mesh_that_cannot_be_untangled_is_a_typed_error_not_an_invalid_mesh():
+    s = meccano.read_surface(DATA / "spot.obj", self_intersections=False)
+    with pytest.raises(meccano.MeccanoError, match=r"untangling failed: \d+ of \d+ tetrahedra are still inverted"):
+        meccano.mesh(s.vertices, s.faces, max_sweeps=1)

@@ -31,6 +31,10 @@ pub enum MeccanoError {
     /// The surface parameterization could not be made one-to-one.
     #[error("parameterization failed: {0}")]
     ParameterizationFailed(String),
+
+    /// The mapped mesh could not be untangled; no mesh is returned rather than an invalid one.
+    #[error("untangling failed: {inverted} of {tets} tetrahedra are still inverted ({why}); they sit where the map folds the boundary (on scans with needle triangles, at fine tolerances): a larger tolerance meshed every test surface")]
+    UntanglingFailed { inverted: usize, tets: usize, why: String },
 }
 
 pub type Result<T> = std::result::Result<T, MeccanoError>;

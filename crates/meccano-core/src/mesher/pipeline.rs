@@ -137,12 +137,11 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         let worse = best_left.is_some_and(|b| left >= b);
         best_left = Some(best_left.map_or(left, |b: usize| b.min(left)));
         if retries == opts.untangle_retries || worse {
-            return Err(MeccanoError::InvalidInput(format!(
-                "untangling failed: {left} of {} tetrahedra are still inverted after {} sweeps ({:?}) and {retries} local refinements around them; try a smaller tolerance",
-                attempt.tets.len(),
-                attempt.outcome.log.len() - 1,
-                attempt.outcome.stop
-            )));
+            return Err(MeccanoError::UntanglingFailed {
+                inverted: left,
+                tets: attempt.tets.len(),
+                why: format!("after {} sweeps ({:?}) and {retries} local refinements around them", attempt.outcome.log.len() - 1, attempt.outcome.stop),
+            });
         }
         let t = Instant::now();
         let (_, inverted) = crate::geometry::quality::mesh_quality(&attempt.outcome.points, &attempt.tets);
@@ -151,7 +150,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         stuck.dedup();
         stuck.retain(|&e| forest.is_leaf(e) && forest.level(e) + 3 <= opts.max_level);
         if stuck.is_empty() {
-            return Err(MeccanoError::InvalidInput(format!("untangling failed: {left} of {} tetrahedra are still inverted and their leaves are at the level cap", attempt.tets.len())));
+            return Err(MeccanoError::UntanglingFailed { inverted: left, tets: attempt.tets.len(), why: "their leaves are at the level cap".into() });
         }
         forest.refine_times(&stuck, 3, &mut ())?;
         retries += 1;
