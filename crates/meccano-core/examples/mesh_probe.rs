@@ -33,7 +33,10 @@ fn main() {
         return;
     }
     if std::env::var("PIPELINE").is_ok() {
-        let opts = meccano_core::mesher::pipeline::MeshOptions { tolerance: Tolerance::Relative(eps_rel), ..Default::default() };
+        let mut opts = meccano_core::mesher::pipeline::MeshOptions { tolerance: Tolerance::Relative(eps_rel), ..Default::default() };
+        if let Ok(r) = std::env::var("SAMPLE_RATIO") {
+            opts.max_sample_ratio = r.parse().unwrap();
+        }
         let t = Instant::now();
         match meccano_core::mesher::pipeline::mesh_solid(&map, &s.v, &s.f, &opts, &mut |_, _, _| {}) {
             Ok(o) => println!(
