@@ -1,7 +1,9 @@
 //! The meccano method end to end (paper, Section 2): cube meccano, coarse mesh of 6 Kuhn
 //! tetrahedra, Kossaczky refinement until d(T) <= eps on the boundary, the chord layer, the
 //! mapping of the boundary nodes by Pi, harmonic relocation of the inner nodes, and SUS with
-//! the boundary nodes sliding on the surface. Every stage is timed.
+//! the boundary nodes sliding on the surface. If SUS leaves elements inverted, their forest
+//! leaves are bisected and the mesh mapped again, a bounded number of times; a mesh that still
+//! cannot be untangled is a typed error, never an invalid mesh. Every stage is timed.
 
 use super::adapt::{refine_to_tolerance, AdaptOptions, AdaptStats};
 use super::approximation::Tolerance;

@@ -15,7 +15,7 @@ use crate::geometry::Point3;
 /// set are optimised in parallel.
 pub trait BoundaryChart: Sync {
     /// The node's current parameter, or None if the node must stay where it is (e.g. it lies on
-    /// a cube edge or corner, where no single face parameter describes its neighbourhood).
+    /// a cube corner, where no face or edge parameter describes its neighbourhood).
     fn parameter(&self, node: u32) -> Option<[f64; 2]>;
 
     /// The surface point at parameter `u` of the node's chart; None if `u` is outside the
