@@ -2,7 +2,7 @@
 //! surface: d(T) <= eps (Section 2, step 3). Each round tests only the boundary faces of the
 //! leaves the previous round created; the others passed already and did not change.
 
-use super::approximation::{normal_deviation, sampled_distance, SampleIndex};
+use super::approximation::{mapped_corners, normal_deviation, sampled_distance, SampleIndex};
 use super::boundary_map::BoundaryMap;
 use crate::bisection::Forest;
 use crate::error::Result;
@@ -70,8 +70,9 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
             .map(|f| {
                 let tri = f.nodes.map(|n| forest.node_coords(n));
                 let level = forest.level(f.leaf);
-                let (d, far, longest) = sampled_distance(map, &samples, tri)?;
-                let coarse = level < opts.max_level && (d > opts.eps || normal_deviation(map, tri)? < cos_max);
+                let p = mapped_corners(map, tri)?;
+                let (d, far, longest) = sampled_distance(map, &samples, tri, p)?;
+                let coarse = level < opts.max_level && (d > opts.eps || normal_deviation(map, tri, p)? < cos_max);
                 let feature = level < opts.max_feature_level && far > (opts.max_sample_ratio * longest).max(floor);
                 Ok((coarse || feature).then_some(f.leaf))
             })
@@ -91,7 +92,10 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
     let all: Vec<(f64, f64, f64)> = forest
         .boundary_faces()
         .par_iter()
-        .map(|f| sampled_distance(map, &samples, f.nodes.map(|n| forest.node_coords(n))))
+        .map(|f| {
+            let tri = f.nodes.map(|n| forest.node_coords(n));
+            sampled_distance(map, &samples, tri, mapped_corners(map, tri)?)
+        })
         .collect::<Result<_>>()?;
     stats.max_distance = all.iter().map(|x| x.0).fold(0.0, f64::max);
     stats.faces_at_level_cap = all.iter().filter(|&&(d, far, longest)| d > opts.eps || far > (opts.max_sample_ratio * longest).max(floor)).count();

@@ -26,8 +26,18 @@ const GAUSS_7: [[f64; 3]; 7] = [
 /// boundary), `map` Pi.
 /// Output: max over the Gauss points g of |det[Pi(b)-Pi(a), Pi(c)-Pi(a), Pi(g)-Pi(a)]| / 6.
 pub fn triangle_distance(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64> {
+    distance_at_gauss_points(map, tri, mapped_corners(map, tri)?)
+}
+
+/// Pi of a triangle's three corners.
+pub fn mapped_corners(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<[Point3; 3]> {
+    Ok([map.map_point(tri[0])?, map.map_point(tri[1])?, map.map_point(tri[2])?])
+}
+
+/// d(T) given the mapped corners `p` of `tri`.
+fn distance_at_gauss_points(map: &dyn BoundaryMap, tri: [Point3; 3], p: [Point3; 3]) -> Result<f64> {
     let [a, b, c] = tri;
-    let (pa, pb, pc) = (map.map_point(a)?, map.map_point(b)?, map.map_point(c)?);
+    let [pa, pb, pc] = p;
     let n = cross(sub(pb, pa), sub(pc, pa));
     let mut d: f64 = 0.0;
     for w in GAUSS_7 {
@@ -45,10 +55,11 @@ pub fn triangle_distance(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64>
 /// node behind a fold has no valid position. -1 if the mapped triangle or a child is
 /// degenerate.
 ///
-/// Inputs: `tri` the triangle's vertices in unit-cube coordinates, `map` Pi.
-pub fn normal_deviation(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<f64> {
+/// Inputs: `tri` the triangle's vertices in unit-cube coordinates, `p` their images
+/// ([`mapped_corners`]), `map` Pi.
+pub fn normal_deviation(map: &dyn BoundaryMap, tri: [Point3; 3], p: [Point3; 3]) -> Result<f64> {
     let mid = |i: usize, j: usize| [0, 1, 2].map(|k| 0.5 * (tri[i][k] + tri[j][k]));
-    let [pa, pb, pc] = [map.map_point(tri[0])?, map.map_point(tri[1])?, map.map_point(tri[2])?];
+    let [pa, pb, pc] = p;
     let [mab, mbc, mca] = [map.map_point(mid(0, 1))?, map.map_point(mid(1, 2))?, map.map_point(mid(2, 0))?];
     let unit_normal = |a: Point3, b: Point3, c: Point3| {
         let n = cross(sub(b, a), sub(c, a));
@@ -123,13 +134,15 @@ impl SampleIndex {
 /// catches what 7 Gauss points and a volume cannot: a small mapped triangle standing for a
 /// long feature (a bunny's ear tip, squeezed by the parameterization into a tiny corner of a
 /// cube face). See [`AdaptOptions`](super::adapt::AdaptOptions) for how the two are used.
-pub fn sampled_distance(map: &dyn BoundaryMap, samples: &SampleIndex, tri: [Point3; 3]) -> Result<(f64, f64, f64)> {
-    let d = triangle_distance(map, tri)?;
+///
+/// Inputs: `tri` in unit-cube coordinates, `p` its mapped corners ([`mapped_corners`]).
+pub fn sampled_distance(map: &dyn BoundaryMap, samples: &SampleIndex, tri: [Point3; 3], p: [Point3; 3]) -> Result<(f64, f64, f64)> {
+    let d = distance_at_gauss_points(map, tri, p)?;
     let inside = samples.inside(&tri);
     if inside.is_empty() {
         return Ok((d, 0.0, 0.0));
     }
-    let [pa, pb, pc] = [map.map_point(tri[0])?, map.map_point(tri[1])?, map.map_point(tri[2])?];
+    let [pa, pb, pc] = p;
     let n = cross(sub(pb, pa), sub(pc, pa));
     let longest = norm(sub(pb, pa)).max(norm(sub(pc, pb))).max(norm(sub(pa, pc)));
     let (mut vol, mut far): (f64, f64) = (d, 0.0);
