@@ -227,27 +227,13 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         if state.delta > 0.0 && n_inverted * FEW_INVERTED < tets.len() {
             // A few inverted elements left: untangle around them only (two rings of nodes)
             // instead of sweeping the whole mesh for each of the last sweeps.
-            awake.iter_mut().for_each(|a| *a = false);
-            for tet in tets.iter().zip(&inverted).filter(|(_, &inv)| inv).map(|(t, _)| t) {
-                for &v in tet {
-                    for &w in submesh.opposite(v).iter().flatten().chain(std::iter::once(&v)) {
-                        awake[w as usize] = true;
-                        submesh.opposite(w).iter().flatten().for_each(|&x| awake[x as usize] = true);
-                    }
-                }
-            }
+            awake = near_inverted_elements(n, tets, &inverted, &submesh, 2);
         } else if state.delta > 0.0 || opts.wake_fraction <= 0.0 || log.last().is_some_and(|r| r.delta > 0.0) {
             // (and the first smoothing sweep after untangling starts from every node)
             awake.iter_mut().for_each(|a| *a = true);
         }
         if rescue {
-            near_inverted.iter_mut().for_each(|x| *x = false);
-            for tet in tets.iter().zip(&inverted).filter(|(_, &inv)| inv).map(|(t, _)| t) {
-                for &v in tet {
-                    near_inverted[v as usize] = true;
-                    submesh.opposite(v).iter().flatten().for_each(|&w| near_inverted[w as usize] = true);
-                }
-            }
+            near_inverted = near_inverted_elements(n, tets, &inverted, &submesh, 1);
         }
         let mut next_awake = vec![false; n];
         let (mut visited, mut moved_nodes) = (0, 0);
@@ -359,6 +345,26 @@ fn record(sweep: usize, delta: f64, q: &[TetQuality], inv: &[bool], visited_node
         max_relative_move,
         seconds,
     }
+}
+
+/// n flags: the nodes within `rings` edges of an inverted element's vertices.
+fn near_inverted_elements(n: usize, tets: &[[u32; 4]], inverted: &[bool], submesh: &Submeshes, rings: usize) -> Vec<bool> {
+    let mut near = vec![false; n];
+    let mut frontier: Vec<u32> = tets.iter().zip(inverted).filter(|(_, &inv)| inv).flat_map(|(t, _)| *t).collect();
+    frontier.iter().for_each(|&v| near[v as usize] = true);
+    for _ in 0..rings {
+        let mut next = Vec::new();
+        for v in frontier {
+            for &w in submesh.opposite(v).iter().flatten() {
+                if !near[w as usize] {
+                    near[w as usize] = true;
+                    next.push(w);
+                }
+            }
+        }
+        frontier = next;
+    }
+    near
 }
 
 /// delta for the coming sweep and, when it is 0, the quality floor every move must respect.
