@@ -129,7 +129,8 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     loop {
         let attempt = map_and_untangle(map, &forest, opts, &mut times, progress)?;
         if attempt.outcome.valid() {
-            break finish(map, attempt, forest, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress);
+            drop(forest);
+            break finish(map, attempt, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress);
         }
         // Elements pinned by a fold of the mapped boundary (a thin wedge of the solid, a cube
         // edge across a sharp rim): halve h around them in the forest and map again.
@@ -164,6 +165,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
 /// One mapping of the forest's leaf mesh: chord layer, Pi on the boundary nodes, harmonic
 /// relocation, SUS.
 struct Attempt {
+    /// #P meccano positions after SUS (boundary nodes slid in their faces and edges).
     unit: Vec<Point3>,
     tets: Vec<[u32; 4]>,
     boundary: Vec<bool>,
@@ -217,6 +219,8 @@ fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, op
     let outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
     times.sus += t.elapsed().as_secs_f64();
     progress("sus", 1, 1);
+    // The chart has followed every accepted slide: its positions are the final meccano ones.
+    let unit = (0..n as u32).map(|v| chart.unit_of(v)).collect();
     Ok(Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome })
 }
 
@@ -225,7 +229,6 @@ fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, op
 fn finish(
     map: &dyn BoundaryMap,
     attempt: Attempt,
-    forest: crate::bisection::Forest,
     surface_v: &[Point3],
     surface_f: &[[u32; 3]],
     diagonal: f64,
@@ -236,17 +239,11 @@ fn finish(
     t_all: Instant,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<MeshOutput> {
-    drop(forest);
     let (origin, edge) = map.cube();
     let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
     let Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome } = attempt;
     let inverted_after_mapping = outcome.log[0].inverted;
-    let chart = MeccanoChart::new(map, &unit, &tets, &boundary)?;
-    let mut unit_final = unit;
-    for &(v, u) in &outcome.parameters {
-        unit_final[v as usize] = chart.cube_point(v, u);
-    }
-    let parametric: Vec<Point3> = unit_final.iter().map(|&q| to_user(q)).collect();
+    let parametric: Vec<Point3> = unit.iter().map(|&q| to_user(q)).collect();
 
     let t = Instant::now();
     let mesh = TetMesh::new(outcome.points, tets)?;
@@ -313,7 +310,7 @@ impl<'a> MeccanoChart<'a> {
     }
 
     /// The unit-cube point of a sliding node at parameter u.
-    pub fn cube_point(&self, node: u32, u: [f64; 2]) -> Point3 {
+    fn cube_point(&self, node: u32, u: [f64; 2]) -> Point3 {
         let axes = self.free[node as usize].expect("only boundary nodes off the corners have parameters");
         let mut q = self.unit_of(node);
         q[axes[0]] = u[0];
