@@ -45,10 +45,10 @@ def star_surface(n=10, axes=(1.4, 1.0, 0.7), bumps=((0.06, (3.0, 0.0, 2.0)),)):
     return d * r[:, None] + np.array([0.2, -0.1, 0.3]), np.array(F, dtype=np.int64)
 
 
-@pytest.fixture(scope="module", params=["star", "spot", "fandisk"])
+@pytest.fixture(scope="module", params=["star", "spot", "fandisk", "nefertiti"])
 def star(request):
-    """A synthetic surface and two real ones (a scan with ears and horns, a CAD part with sharp
-    edges) at the default tolerance."""
+    """A synthetic surface and three real ones (a scan with ears and horns, a CAD part with sharp
+    edges, a scan with needle triangles) at the default tolerance."""
     if request.param == "star":
         v, f = star_surface()
         return v, f, meccano.mesh(v, f, eps_rel=1e-6, min_level=6)

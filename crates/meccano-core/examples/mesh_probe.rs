@@ -37,12 +37,49 @@ fn main() {
         if let Ok(r) = std::env::var("SAMPLE_RATIO") {
             opts.max_sample_ratio = r.parse().unwrap();
         }
+        if let Ok(e) = std::env::var("SUS_TOL") {
+            opts.sus.tolerance = e.parse().unwrap();
+        }
+        if let Ok(e) = std::env::var("SUS_SWEEPS") {
+            opts.sus.max_sweeps = e.parse().unwrap();
+        }
+        opts.min_level = min_level;
+        if std::env::var("SUS_KAPPA").is_ok() {
+            opts.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;
+        }
+        if let Ok(e) = std::env::var("SUS_POWER") {
+            opts.sus.power = e.parse().unwrap();
+        }
+        if let Ok(e) = std::env::var("SUS_WAKE") {
+            opts.sus.wake_fraction = e.parse().unwrap();
+        }
         let t = Instant::now();
         match meccano_core::mesher::pipeline::mesh_solid(&map, &s.v, &s.f, &opts, &mut |_, _, _| {}) {
-            Ok(o) => println!(
-                "pipeline: {} tets, inverted {}, min q1 {:.4}, mean q1 {:.4}, retries {}, sweeps {}, hausdorff {:?} / {:.1}, {:.1} s",
-                o.tets.len(), o.report.quality.inverted, o.report.quality.q1.min, o.report.quality.q1.mean, o.untangle_retries, o.sus_sweeps, o.hausdorff, o.diagonal, t.elapsed().as_secs_f64()
-            ),
+            Ok(o) => {
+                let (_, pinv) = meccano_core::geometry::quality::mesh_quality(&o.parametric, &o.tets);
+                for (t, _) in pinv.iter().enumerate().filter(|(_, &b)| b).take(5) {
+                    let tet = o.tets[t];
+                    println!("  parametric inverted {t}: {:?} boundary {:?} sigma {:e}", tet.map(|v| o.parametric[v as usize]), tet.map(|v| o.boundary[v as usize]), meccano_core::geometry::quality::sigma(&tet.map(|v| o.parametric[v as usize])));
+                }
+                // Where are the poor elements? By boundary vertices and whether one is on a cube edge.
+                let (qual, _) = meccano_core::geometry::quality::mesh_quality(&o.points, &o.tets);
+                let on_planes = |v: u32| { let q = o.parametric[v as usize]; (0..3).filter(|&k| (q[k] - o.cube_origin[k]).abs() < 1e-9 * o.cube_edge || (q[k] - o.cube_origin[k] - o.cube_edge).abs() < 1e-9 * o.cube_edge).count() };
+                let mut table = std::collections::BTreeMap::new();
+                for (t, tet) in o.tets.iter().enumerate() {
+                    let nb = tet.iter().filter(|&&v| o.boundary[v as usize]).count();
+                    let edge = tet.iter().map(|&v| on_planes(v)).max().unwrap();
+                    let e = table.entry((nb, edge)).or_insert((0usize, 0usize, 0.0f64));
+                    e.0 += 1;
+                    e.2 += qual[t].q1;
+                    if qual[t].q1 < 0.3 { e.1 += 1; }
+                }
+                for ((nb, edge), (all, bad, sum)) in &table {
+                    println!("  {nb} boundary vertices, max cube planes {edge}: {all} tets, {bad} below 0.3, mean q1 {:.3}", sum / *all as f64);
+                }
+                println!(
+                "pipeline: {} tets, inverted {}, min q1 {:.4}, mean q1 {:.4}, <0.3 {:.2}%, retries {}, sweeps {}, hausdorff {:?} / {:.1}, {:.1} s (sus {:.1} s), parametric inverted {}",
+                o.tets.len(), o.report.quality.inverted, o.report.quality.q1.min, o.report.quality.q1.mean, 100.0 * o.report.quality.q1.below[2].1 as f64 / o.tets.len() as f64, o.untangle_retries, o.sus_sweeps, o.hausdorff, o.diagonal, t.elapsed().as_secs_f64(), o.times.sus, pinv.iter().filter(|&&b| b).count()
+            )},
             Err(e) => println!("pipeline failed: {e} ({:.1} s)", t.elapsed().as_secs_f64()),
         }
         return;

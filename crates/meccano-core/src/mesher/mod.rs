@@ -1,11 +1,12 @@
 //! The meccano pipeline (paper, Section 2), one file per step: the boundary map Pi
 //! ([`boundary_map`]), the approximation measure d(T) ([`approximation`]), refinement to a
 //! tolerance ([`adapt`]), the chord layer ([`chords`]), relocation of inner nodes
-//! ([`relocate`]) and the wiring with stage timings ([`pipeline`]).
+//! ([`relocate`]), the valid parametric mesh ([`parametric`]) and the wiring with stage timings ([`pipeline`]).
 
 pub mod adapt;
 pub mod approximation;
 pub mod boundary_map;
 pub mod chords;
+pub mod parametric;
 pub mod pipeline;
 pub mod relocate;

@@ -9,6 +9,7 @@ use super::adapt::{refine_to_tolerance, AdaptOptions, AdaptStats};
 use super::approximation::Tolerance;
 use super::boundary_map::BoundaryMap;
 use super::chords::chord_layer;
+use super::parametric::untangle_parametric;
 use super::relocate::harmonic_relocation;
 use crate::bisection::Polycube;
 use crate::error::{MeccanoError, Result};
@@ -17,7 +18,6 @@ use crate::geometry::predicates::orient3d;
 use crate::geometry::tet_mesh::{boundary_faces, mesh_report, MeshReport, TetMesh};
 use crate::geometry::{bbox_diagonal, Point3};
 use crate::sus::chart::BoundaryChart;
-use crate::sus::submesh::Submeshes;
 use crate::sus::sweep::{untangle_and_smooth, BoundaryMode, StopReason, SusOptions};
 use std::cmp::Ordering;
 use std::sync::atomic::{AtomicU64, Ordering as Mem};
@@ -243,7 +243,10 @@ fn finish(
     let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
     let Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome } = attempt;
     let inverted_after_mapping = outcome.log[0].inverted;
-    let parametric: Vec<Point3> = unit.iter().map(|&q| to_user(q)).collect();
+    // In the output's own coordinates, so rounding cannot flip a thin parametric element.
+    let t = Instant::now();
+    let parametric = untangle_parametric(unit.iter().map(|&q| to_user(q)).collect(), &tets)?;
+    times.sus += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let mesh = TetMesh::new(outcome.points, tets)?;
@@ -279,8 +282,9 @@ fn finish(
 /// Pi as a SUS chart: a node inside a cube face slides in that face's two free coordinates, a
 /// node on a cube edge along the edge (its second parameter is unused), corner nodes stay
 /// fixed. A move is admissible only if it keeps the node strictly inside its face or edge and
-/// every parametric tetrahedron around it positive, so the parametric mesh stays valid (the
-/// volume parameterization stays one-to-one).
+/// every boundary triangle around it positive in its cube face, so Pi of the boundary mesh
+/// stays one-to-one; the parametric tetrahedra it may invert are repaired after SUS
+/// ([`super::parametric`]).
 pub struct MeccanoChart<'a> {
     map: &'a dyn BoundaryMap,
     /// Per node: its free axes on the cube boundary (one for an edge node, two for a face
@@ -288,7 +292,8 @@ pub struct MeccanoChart<'a> {
     free: Vec<Option<[usize; 2]>>,
     /// Current unit-cube position of every node (bit patterns; updated by `moved`).
     unit: Vec<[AtomicU64; 3]>,
-    submesh: Submeshes,
+    /// Per node: its boundary faces (outward), which must stay valid in their cube faces.
+    faces: Vec<Vec<[u32; 3]>>,
 }
 
 impl<'a> MeccanoChart<'a> {
@@ -306,7 +311,13 @@ impl<'a> MeccanoChart<'a> {
             })
             .collect();
         let unit = unit.iter().map(|q| q.map(|c| AtomicU64::new(c.to_bits()))).collect();
-        Ok(MeccanoChart { map, free, unit, submesh: Submeshes::new(boundary.len(), tets)? })
+        let mut faces = vec![Vec::new(); boundary.len()];
+        for f in boundary_faces(tets) {
+            for &v in &f {
+                faces[v as usize].push(f);
+            }
+        }
+        Ok(MeccanoChart { map, free, unit, faces })
     }
 
     /// The unit-cube point of a sliding node at parameter u.
@@ -337,7 +348,9 @@ impl BoundaryChart for MeccanoChart<'_> {
             return None;
         }
         let q = self.cube_point(node, u);
-        let positive = self.submesh.opposite(node).iter().all(|o| orient3d(q, self.unit_of(o[0]), self.unit_of(o[1]), self.unit_of(o[2])) == Ordering::Greater);
+        let at = |v: u32| if v == node { q } else { self.unit_of(v) };
+        // An outward face in a face plane of the cube has the cube's centre on its inner side.
+        let positive = self.faces[node as usize].iter().all(|f| orient3d(at(f[0]), at(f[1]), at(f[2]), [0.5; 3]) == Ordering::Less);
         if !positive {
             return None;
         }
