@@ -105,7 +105,7 @@ fn main() {
     let user: Vec<[f64; 3]> = unit.iter().map(|&q| to_user(q)).collect();
     let placed = harmonic_relocation(&user, &tets, &target, &boundary).unwrap();
     println!("tets {} nodes {} boundary {}", tets.len(), n, b_nodes.len());
-    let chart = MeccanoChart::new(&map, &unit, &tets, &boundary).unwrap();
+    let chart = MeccanoChart::new(&map, &unit, &tets, &boundary, meccano_core::mesher::pipeline::SlideGuard::CubeFaces).unwrap();
     let mut opts = SusOptions::default();
     if let Ok(e) = std::env::var("SUS_EPS") {
         opts.epsilon = e.parse().unwrap();
@@ -128,6 +128,20 @@ fn main() {
         let h0 = meccano_core::geometry::distance::sampled_hausdorff(&placed, &bf0, &s.v, &s.f);
         let h1 = meccano_core::geometry::distance::sampled_hausdorff(&out.points, &bf0, &s.v, &s.f);
         println!("hausdorff before SUS {:?} after {:?} (diag {diag})", h0, h1);
+        // The boundary faces farthest from the input surface (centroid and edge midpoints).
+        let index = meccano_core::geometry::distance::TriangleIndex::new(&s.v, &s.f);
+        let mut far: Vec<(f64, usize)> = bf0.iter().enumerate().map(|(i, f)| {
+            let p = f.map(|v| out.points[v as usize]);
+            let probes = [[0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0), [0, 1, 2].map(|k| (p[0][k] + p[1][k]) / 2.0), [0, 1, 2].map(|k| (p[1][k] + p[2][k]) / 2.0), [0, 1, 2].map(|k| (p[2][k] + p[0][k]) / 2.0)];
+            (index.distances(&probes).into_iter().fold(0.0, f64::max), i)
+        }).collect();
+        far.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
+        for &(d, i) in far.iter().take(6) {
+            let f = bf0[i];
+            let p = f.map(|v| out.points[v as usize]);
+            let e = |a: usize, b: usize| meccano_core::geometry::norm(meccano_core::geometry::sub(p[a], p[b]));
+            println!("  far face {i}: {d:.2} from the input; edges {:.2} {:.2} {:.2}; at {:?}; unit {:?}", e(0, 1), e(1, 2), e(2, 0), p[0].map(|c| c.round()), f.map(|v| unit[v as usize]));
+        }
     }
     // Mapped boundary faces: normals, and per node the largest angle between normals of faces
     // around it (a node whose faces fold by > 90 degrees has a thin or empty kernel).

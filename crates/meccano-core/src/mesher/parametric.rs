@@ -6,7 +6,9 @@
 //! the parametric tetrahedra as well pinned every boundary node inside its first star, which
 //! cost nefertiti 0.02 of mean q1 and 3 points of elements below q1 0.3). A slide can then
 //! push a face node past the inner meccano node above it; the cube is convex and its boundary
-//! triangulation valid, so untangling the inner nodes with the boundary held repairs that.
+//! triangulation valid, so untangling the inner nodes with the boundary held repairs that in
+//! every case seen but one (slides next to a cube corner, nefertiti at 200k elements with a
+//! wider rescue), for which the pipeline slides again with every parametric element guarded.
 
 use crate::error::{MeccanoError, Result};
 use crate::geometry::quality::mesh_quality;

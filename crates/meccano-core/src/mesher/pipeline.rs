@@ -18,6 +18,7 @@ use crate::geometry::predicates::orient3d;
 use crate::geometry::tet_mesh::{boundary_faces, mesh_report, MeshReport, TetMesh};
 use crate::geometry::{bbox_diagonal, Point3};
 use crate::sus::chart::BoundaryChart;
+use crate::sus::submesh::Submeshes;
 use crate::sus::sweep::{untangle_and_smooth, BoundaryMode, StopReason, SusOptions};
 use std::cmp::Ordering;
 use std::sync::atomic::{AtomicU64, Ordering as Mem};
@@ -126,11 +127,29 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     times.refine = t.elapsed().as_secs_f64();
     let mut retries = 0;
     let mut best_left: Option<usize> = None;
+    let mut guard = SlideGuard::CubeFaces;
+    let (origin, edge) = map.cube();
     loop {
-        let attempt = map_and_untangle(map, &forest, opts, &mut times, progress)?;
+        let attempt = map_and_untangle(map, &forest, opts, guard, &mut times, progress)?;
         if attempt.outcome.valid() {
-            drop(forest);
-            break finish(map, attempt, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress);
+            // In the output's own coordinates, so rounding cannot flip a thin parametric element.
+            let t = Instant::now();
+            let parametric = attempt.unit.iter().map(|&q| [0, 1, 2].map(|k| origin[k] + edge * q[k])).collect();
+            let parametric = untangle_parametric(parametric, &attempt.tets);
+            times.sus += t.elapsed().as_secs_f64();
+            match parametric {
+                Ok(parametric) => {
+                    drop(forest);
+                    break finish(map, attempt, parametric, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress);
+                }
+                // Slides that no inner-node move can follow in the cube (seen next to a cube
+                // corner): slide again, guarding every parametric element as they go.
+                Err(MeccanoError::UntanglingFailed { .. }) if guard == SlideGuard::CubeFaces => {
+                    guard = SlideGuard::ParametricTets;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            }
         }
         // Elements pinned by a fold of the mapped boundary (a thin wedge of the solid, a cube
         // edge across a sharp rim): halve h around them in the forest and map again.
@@ -176,7 +195,7 @@ struct Attempt {
     outcome: crate::sus::sweep::SusOutcome,
 }
 
-fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
+fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, guard: SlideGuard, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
     let (origin, edge) = map.cube();
     let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
     let leaves = forest.leaf_mesh();
@@ -215,7 +234,7 @@ fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, op
 
     // SUS, boundary nodes sliding on the surface in their cube-face coordinates.
     let t = Instant::now();
-    let chart = MeccanoChart::new(map, &unit, &tets, &boundary)?;
+    let chart = MeccanoChart::new(map, &unit, &tets, &boundary, guard)?;
     let outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
     times.sus += t.elapsed().as_secs_f64();
     progress("sus", 1, 1);
@@ -229,6 +248,7 @@ fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, op
 fn finish(
     map: &dyn BoundaryMap,
     attempt: Attempt,
+    parametric: Vec<Point3>,
     surface_v: &[Point3],
     surface_f: &[[u32; 3]],
     diagonal: f64,
@@ -240,13 +260,8 @@ fn finish(
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<MeshOutput> {
     let (origin, edge) = map.cube();
-    let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
-    let Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome } = attempt;
+    let Attempt { tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome, .. } = attempt;
     let inverted_after_mapping = outcome.log[0].inverted;
-    // In the output's own coordinates, so rounding cannot flip a thin parametric element.
-    let t = Instant::now();
-    let parametric = untangle_parametric(unit.iter().map(|&q| to_user(q)).collect(), &tets)?;
-    times.sus += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let mesh = TetMesh::new(outcome.points, tets)?;
@@ -279,12 +294,22 @@ fn finish(
     })
 }
 
+/// What keeps a slide of a boundary node in the cube from breaking the volume
+/// parameterization.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SlideGuard {
+    /// The node's boundary triangles stay positive in their cube faces; the inner parametric
+    /// nodes are untangled afterwards ([`super::parametric`]).
+    CubeFaces,
+    /// Every parametric tetrahedron around the node stays positive (each node kept inside
+    /// its first star: a fallback, it costs quality).
+    ParametricTets,
+}
+
 /// Pi as a SUS chart: a node inside a cube face slides in that face's two free coordinates, a
 /// node on a cube edge along the edge (its second parameter is unused), corner nodes stay
 /// fixed. A move is admissible only if it keeps the node strictly inside its face or edge and
-/// every boundary triangle around it positive in its cube face, so Pi of the boundary mesh
-/// stays one-to-one; the parametric tetrahedra it may invert are repaired after SUS
-/// ([`super::parametric`]).
+/// passes the [`SlideGuard`].
 pub struct MeccanoChart<'a> {
     map: &'a dyn BoundaryMap,
     /// Per node: its free axes on the cube boundary (one for an edge node, two for a face
@@ -294,10 +319,13 @@ pub struct MeccanoChart<'a> {
     unit: Vec<[AtomicU64; 3]>,
     /// Per node: its boundary faces (outward), which must stay valid in their cube faces.
     faces: Vec<Vec<[u32; 3]>>,
+    guard: SlideGuard,
+    /// With `SlideGuard::ParametricTets`: each node's tetrahedra.
+    submesh: Option<Submeshes>,
 }
 
 impl<'a> MeccanoChart<'a> {
-    pub fn new(map: &'a dyn BoundaryMap, unit: &[Point3], tets: &[[u32; 4]], boundary: &[bool]) -> Result<MeccanoChart<'a>> {
+    pub fn new(map: &'a dyn BoundaryMap, unit: &[Point3], tets: &[[u32; 4]], boundary: &[bool], guard: SlideGuard) -> Result<MeccanoChart<'a>> {
         let free = unit
             .iter()
             .zip(boundary)
@@ -317,7 +345,8 @@ impl<'a> MeccanoChart<'a> {
                 faces[v as usize].push(f);
             }
         }
-        Ok(MeccanoChart { map, free, unit, faces })
+        let submesh = if guard == SlideGuard::ParametricTets { Some(Submeshes::new(boundary.len(), tets)?) } else { None };
+        Ok(MeccanoChart { map, free, unit, faces, guard, submesh })
     }
 
     /// The unit-cube point of a sliding node at parameter u.
@@ -350,7 +379,10 @@ impl BoundaryChart for MeccanoChart<'_> {
         let q = self.cube_point(node, u);
         let at = |v: u32| if v == node { q } else { self.unit_of(v) };
         // An outward face in a face plane of the cube has the cube's centre on its inner side.
-        let positive = self.faces[node as usize].iter().all(|f| orient3d(at(f[0]), at(f[1]), at(f[2]), [0.5; 3]) == Ordering::Less);
+        let mut positive = self.faces[node as usize].iter().all(|f| orient3d(at(f[0]), at(f[1]), at(f[2]), [0.5; 3]) == Ordering::Less);
+        if let (SlideGuard::ParametricTets, Some(sub)) = (self.guard, &self.submesh) {
+            positive = positive && sub.opposite(node).iter().all(|o| orient3d(q, at(o[0]), at(o[1]), at(o[2])) == Ordering::Greater);
+        }
         if !positive {
             return None;
         }

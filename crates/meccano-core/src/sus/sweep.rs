@@ -37,6 +37,12 @@ use std::time::Instant;
 /// Below one inverted element in this many, tangled sweeps visit only the nodes near them.
 const FEW_INVERTED: usize = 200;
 
+/// Rings of nodes around the inverted elements whose sliding nodes move in the rescue phase
+/// (the sweeps around few inverted elements visit one ring more). One ring left nefertiti at
+/// 200k elements with one element pinned by a fold; two untangled it, three pushed slides so
+/// far that the parametric mesh needed the fallback guard.
+const RESCUE_RINGS: usize = 2;
+
 /// What happens to the nodes on the mesh boundary.
 #[derive(Clone, Copy)]
 pub enum BoundaryMode<'a> {
@@ -225,15 +231,15 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         let state = sweep_state(&pts, tets, &submesh, &moving, &has_moving, &quality, &inverted, opts);
         let n_inverted = log.last().map_or(0, |r| r.inverted);
         if state.delta > 0.0 && n_inverted * FEW_INVERTED < tets.len() {
-            // A few inverted elements left: untangle around them only (two rings of nodes)
+            // A few inverted elements left: untangle around them only
             // instead of sweeping the whole mesh for each of the last sweeps.
-            awake = near_inverted_elements(n, tets, &inverted, &submesh, 2);
+            awake = near_inverted_elements(n, tets, &inverted, &submesh, RESCUE_RINGS + 1);
         } else if state.delta > 0.0 || opts.wake_fraction <= 0.0 || log.last().is_some_and(|r| r.delta > 0.0) {
             // (and the first smoothing sweep after untangling starts from every node)
             awake.iter_mut().for_each(|a| *a = true);
         }
         if rescue {
-            near_inverted = near_inverted_elements(n, tets, &inverted, &submesh, 1);
+            near_inverted = near_inverted_elements(n, tets, &inverted, &submesh, RESCUE_RINGS);
         }
         let mut next_awake = vec![false; n];
         let (mut visited, mut moved_nodes) = (0, 0);
