@@ -319,9 +319,8 @@ pub struct MeccanoChart<'a> {
     unit: Vec<[AtomicU64; 3]>,
     /// Per node: its boundary faces (outward), which must stay valid in their cube faces.
     faces: Vec<Vec<[u32; 3]>>,
-    guard: SlideGuard,
-    /// With `SlideGuard::ParametricTets`: each node's tetrahedra.
-    submesh: Option<Submeshes>,
+    /// With `SlideGuard::ParametricTets`: each node's tetrahedra, which must stay positive.
+    guarded_tets: Option<Submeshes>,
 }
 
 impl<'a> MeccanoChart<'a> {
@@ -345,8 +344,8 @@ impl<'a> MeccanoChart<'a> {
                 faces[v as usize].push(f);
             }
         }
-        let submesh = if guard == SlideGuard::ParametricTets { Some(Submeshes::new(boundary.len(), tets)?) } else { None };
-        Ok(MeccanoChart { map, free, unit, faces, guard, submesh })
+        let guarded_tets = if guard == SlideGuard::ParametricTets { Some(Submeshes::new(boundary.len(), tets)?) } else { None };
+        Ok(MeccanoChart { map, free, unit, faces, guarded_tets })
     }
 
     /// The unit-cube point of a sliding node at parameter u.
@@ -380,7 +379,7 @@ impl BoundaryChart for MeccanoChart<'_> {
         let at = |v: u32| if v == node { q } else { self.unit_of(v) };
         // An outward face in a face plane of the cube has the cube's centre on its inner side.
         let mut positive = self.faces[node as usize].iter().all(|f| orient3d(at(f[0]), at(f[1]), at(f[2]), [0.5; 3]) == Ordering::Less);
-        if let (SlideGuard::ParametricTets, Some(sub)) = (self.guard, &self.submesh) {
+        if let Some(sub) = &self.guarded_tets {
             positive = positive && sub.opposite(node).iter().all(|o| orient3d(q, at(o[0]), at(o[1]), at(o[2])) == Ordering::Greater);
         }
         if !positive {
