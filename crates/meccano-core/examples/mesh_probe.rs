@@ -44,6 +44,12 @@ fn main() {
             opts.sus.max_sweeps = e.parse().unwrap();
         }
         opts.min_level = min_level;
+        if let Ok(e) = std::env::var("MAX_LEVEL") {
+            opts.max_level = e.parse().unwrap();
+        }
+        if let Ok(e) = std::env::var("MAX_ANGLE") {
+            opts.max_normal_angle = e.parse().unwrap();
+        }
         if std::env::var("SUS_KAPPA").is_ok() {
             opts.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;
         }

@@ -15,7 +15,7 @@
 //! the barrier on valid graded meshes, whose smallest elements are far below eps * mean sigma.
 //!
 //! Boundary nodes are fixed, or slide on the surface through a [`BoundaryChart`]; they slide in
-//! sweeps with delta = 0, and, once untangling with the boundary held has stalled, also while
+//! sweeps with delta = 0, and, once untangling with the boundary held has stalled or slowed, also while
 //! tangled but only around the elements still inverted (moving all of them while the mesh is
 //! tangled made things worse: spot 51 -> 129 inverted; moving those near the stuck elements
 //! took spot and nefertiti to 0).
@@ -220,6 +220,11 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     }
     let mut best_inverted = log[0].inverted;
     let mut since_best = 0;
+    // Sweeps since the inverted count last fell by 5 % (or by one, when few are left): the
+    // rescue starts on slow progress, not only on none (nefertiti at 500k elements crept from
+    // 620 to 470 inverted over 120 sweeps with the boundary held, then stalled at 122 in the
+    // rescue; starting the rescue when the creep began left 5).
+    let (mut progress_mark, mut since_progress) = (best_inverted, 0);
     let mut stop = StopReason::SweepCap;
     // Nodes to visit in the coming sweep (all of them while the mesh is tangled).
     let mut awake = vec![true; n];
@@ -302,6 +307,12 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         } else {
             since_best += 1;
         }
+        if rec.inverted + (progress_mark / 20).max(1) <= progress_mark {
+            progress_mark = rec.inverted;
+            since_progress = 0;
+        } else {
+            since_progress += 1;
+        }
         if rec.inverted == 0 {
             // Converged only on a smoothing sweep (delta = 0): the sweep that untangles the
             // last element barely moves the mean, and stopping there skipped smoothing.
@@ -310,7 +321,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                 stop = StopReason::Converged;
                 break;
             }
-        } else if since_best >= opts.stall_sweeps || (chart.is_some() && !rescue && since_best >= (opts.stall_sweeps / 4).max(5)) {
+        } else if since_best >= opts.stall_sweeps || (chart.is_some() && !rescue && since_progress >= (opts.stall_sweeps / 4).max(5)) {
             if chart.is_some() && !rescue {
                 // Stalled with the boundary held: the elements left are pinned by folded
                 // boundary faces; let the sliding nodes around them move too.
