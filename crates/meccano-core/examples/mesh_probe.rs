@@ -19,7 +19,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let raw = read_obj(std::path::Path::new(&args[1])).unwrap();
     let f64s: Vec<[i64; 3]> = raw.f.iter().map(|t| t.map(|x| x as i64)).collect();
-    let s = intake(&raw.v, &f64s, &IntakeOptions { self_intersections: false, ..Default::default() }).surface;
+    let s = intake(&raw.v, &f64s, &IntakeOptions { self_intersections: false, fill_holes: std::env::var("FILL_HOLES").is_ok(), ..Default::default() }).surface;
     let eps_rel: f64 = args.get(2).map_or(2e-7, |a| a.parse().unwrap());
     let min_level: u32 = args.get(3).map_or(9, |a| a.parse().unwrap());
     let t = Instant::now();
