@@ -82,7 +82,8 @@ def write_page(docs: Path) -> None:
             lines += [f"meccano, run separately ({m['machine']['date_utc']}, `meccano compare ... --peers meccano "
                       f"--out docs/benchmarks/{name}/meccano`; report: [{name}/meccano/report.md](benchmarks/{name}/meccano/report.md)):", "",
                       *report.summary_table(m["runs"]), "", *report.failures_table(m["runs"]), ""]
-            if m.get("table7"):
+            # A meccano-only run feeds its boundary to no peer: its Table 7 would be meccano alone.
+            if m.get("table7") and any(r["peer"] != "meccano" for r in m["table7"]["runs"]):
                 lines += ["Peers fed meccano's boundary (Table 7):", "", *report.summary_table(m["table7"]["runs"]), ""]
         lines += [f"![{name}: minimum qualities](benchmarks/{name}/{report.FIG4})",
                   f"![{name}: cumulative quality](benchmarks/{name}/{report.FIG5})", ""]

@@ -47,6 +47,9 @@ fn main() {
         if let Ok(e) = std::env::var("MAX_LEVEL") {
             opts.max_level = e.parse().unwrap();
         }
+        if let Ok(e) = std::env::var("SUS_STALL") {
+            opts.sus.stall_sweeps = e.parse().unwrap();
+        }
         if let Ok(e) = std::env::var("MAX_ANGLE") {
             opts.max_normal_angle = e.parse().unwrap();
         }
