@@ -1,18 +1,20 @@
 //! Runs the meccano stages on one surface and prints where untangling gets stuck:
 //! `cargo run --release --example mesh_probe -- SURFACE.obj [eps_rel] [min_level]`.
+//! One mapping without retries (the sweep log, the boundary faces farthest from the input, the
+//! inverted elements with their kinds of node), or with `PIPELINE=1` the whole `mesh_solid`
+//! (quality by kind of element, parametric validity). `GRID_ONLY=1` stops after the folded-grid
+//! counts; `FILL_HOLES=1` closes holes first. Options, default as in `MeshOptions`:
+//! SAMPLE_RATIO, MAX_LEVEL, MAX_ANGLE, SUS_EPS, SUS_TOL, SUS_SWEEPS, SUS_STALL, SUS_POWER,
+//! SUS_WAKE, SUS_KAPPA (condition-number objective).
 use meccano_core::bisection::Polycube;
 use meccano_core::geometry::tet_mesh::boundary_faces;
 use meccano_core::geometry::bbox_diagonal;
 use meccano_core::mesher::adapt::{refine_to_tolerance, AdaptOptions};
 use meccano_core::mesher::approximation::Tolerance;
-use meccano_core::mesher::boundary_map::BoundaryMap;
-use meccano_core::mesher::chords::chord_layer;
-use meccano_core::mesher::pipeline::MeccanoChart;
-use meccano_core::mesher::relocate::harmonic_relocation;
+use meccano_core::mesher::pipeline::{map_and_untangle, MeshOptions, SlideGuard, StageTimes};
 use meccano_core::param::parameterize;
 use meccano_core::surface::intake::{intake, IntakeOptions};
 use meccano_core::surface::read_obj::read_obj;
-use meccano_core::sus::sweep::{untangle_and_smooth, BoundaryMode, SusOptions};
 use std::time::Instant;
 
 fn main() {
@@ -32,36 +34,8 @@ fn main() {
     if std::env::var("GRID_ONLY").is_ok() {
         return;
     }
+    let opts = options_from_env(eps_rel, min_level);
     if std::env::var("PIPELINE").is_ok() {
-        let mut opts = meccano_core::mesher::pipeline::MeshOptions { tolerance: Tolerance::Relative(eps_rel), ..Default::default() };
-        if let Ok(r) = std::env::var("SAMPLE_RATIO") {
-            opts.max_sample_ratio = r.parse().unwrap();
-        }
-        if let Ok(e) = std::env::var("SUS_TOL") {
-            opts.sus.tolerance = e.parse().unwrap();
-        }
-        if let Ok(e) = std::env::var("SUS_SWEEPS") {
-            opts.sus.max_sweeps = e.parse().unwrap();
-        }
-        opts.min_level = min_level;
-        if let Ok(e) = std::env::var("MAX_LEVEL") {
-            opts.max_level = e.parse().unwrap();
-        }
-        if let Ok(e) = std::env::var("SUS_STALL") {
-            opts.sus.stall_sweeps = e.parse().unwrap();
-        }
-        if let Ok(e) = std::env::var("MAX_ANGLE") {
-            opts.max_normal_angle = e.parse().unwrap();
-        }
-        if std::env::var("SUS_KAPPA").is_ok() {
-            opts.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;
-        }
-        if let Ok(e) = std::env::var("SUS_POWER") {
-            opts.sus.power = e.parse().unwrap();
-        }
-        if let Ok(e) = std::env::var("SUS_WAKE") {
-            opts.sus.wake_fraction = e.parse().unwrap();
-        }
         let t = Instant::now();
         match meccano_core::mesher::pipeline::mesh_solid(&map, &s.v, &s.f, &opts, &mut |_, _, _| {}) {
             Ok(o) => {
@@ -94,49 +68,23 @@ fn main() {
         return;
     }
     let diag = bbox_diagonal(&s.v);
-    let eps = Tolerance::Relative(eps_rel).absolute(diag).unwrap();
+    let eps = opts.tolerance.absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
-    refine_to_tolerance(&mut forest, &map, &AdaptOptions { eps, min_level, max_level: std::env::var("MAX_LEVEL").map_or(30, |a| a.parse().unwrap()), max_feature_level: 60, max_normal_angle: std::env::var("MAX_ANGLE").map_or(60.0, |a| a.parse().unwrap()), max_sample_ratio: 1.0 }, &mut |_, _| {}).unwrap();
-    let leaves = forest.leaf_mesh();
-    let layer = chord_layer(&leaves.points, &leaves.tets);
-    let (unit, tets) = (layer.points, layer.tets);
-    let (origin, edge) = BoundaryMap::cube(&map);
-    let to_user = |q: [f64; 3]| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
-    let n = unit.len();
-    let mut boundary = vec![false; n];
-    boundary_faces(&tets).iter().flatten().for_each(|&v| boundary[v as usize] = true);
-    let b_nodes: Vec<u32> = (0..n as u32).filter(|&v| boundary[v as usize]).collect();
-    let mapped = map.map_points(&b_nodes.iter().map(|&v| unit[v as usize]).collect::<Vec<_>>()).unwrap();
-    let mut target: Vec<[f64; 3]> = unit.iter().map(|&q| to_user(q)).collect();
-    for (&v, &x) in b_nodes.iter().zip(&mapped) {
-        target[v as usize] = x;
-    }
-    let user: Vec<[f64; 3]> = unit.iter().map(|&q| to_user(q)).collect();
-    let placed = harmonic_relocation(&user, &tets, &target, &boundary).unwrap();
-    println!("tets {} nodes {} boundary {}", tets.len(), n, b_nodes.len());
-    let chart = MeccanoChart::new(&map, &unit, &tets, &boundary, meccano_core::mesher::pipeline::SlideGuard::CubeFaces).unwrap();
-    let mut opts = SusOptions::default();
-    if let Ok(e) = std::env::var("SUS_EPS") {
-        opts.epsilon = e.parse().unwrap();
-    }
-    if let Ok(e) = std::env::var("SUS_TOL") {
-        opts.tolerance = e.parse().unwrap();
-    }
-    if let Ok(e) = std::env::var("SUS_SWEEPS") {
-        opts.max_sweeps = e.parse().unwrap();
-        opts.stall_sweeps = 40;
-    }
+    let adapt = AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_feature_level: opts.max_feature_level, max_normal_angle: opts.max_normal_angle, max_sample_ratio: opts.max_sample_ratio };
+    refine_to_tolerance(&mut forest, &map, &adapt, &mut |_, _| {}).unwrap();
     let t = Instant::now();
-    let out = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts).unwrap();
-    println!("sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
+    let attempt = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
+    let (unit, tets, boundary, out) = (attempt.unit, attempt.tets, attempt.boundary, attempt.outcome);
+    let n = unit.len();
+    println!("tets {} nodes {} boundary {}", tets.len(), n, boundary.iter().filter(|&&b| b).count());
+    println!("mapping and sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
     for r in out.log.iter() {
         println!("  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} moved {}", r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.moved_nodes);
     }
     {
         let bf0 = boundary_faces(&tets);
-        let h0 = meccano_core::geometry::distance::sampled_hausdorff(&placed, &bf0, &s.v, &s.f);
-        let h1 = meccano_core::geometry::distance::sampled_hausdorff(&out.points, &bf0, &s.v, &s.f);
-        println!("hausdorff before SUS {:?} after {:?} (diag {diag})", h0, h1);
+        let (bv, bf) = meccano_core::mesher::pipeline::boundary_surface(&out.points, &tets);
+        println!("hausdorff after SUS {:?} (diag {diag})", meccano_core::geometry::distance::sampled_hausdorff(&bv, &bf, &s.v, &s.f));
         // The boundary faces farthest from the input surface (centroid and edge midpoints).
         let index = meccano_core::geometry::distance::TriangleIndex::new(&s.v, &s.f);
         let mut far: Vec<(f64, usize)> = bf0.iter().enumerate().map(|(i, f)| {
@@ -195,3 +143,39 @@ fn main() {
     }
 }
 
+/// The pipeline's default options, changed by the environment (see the top of this file).
+fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
+    let var = |name: &str| std::env::var(name).ok().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("{name}={v} is not a number")));
+    let mut o = MeshOptions { tolerance: Tolerance::Relative(eps_rel), min_level, ..Default::default() };
+    if let Some(x) = var("SAMPLE_RATIO") {
+        o.max_sample_ratio = x;
+    }
+    if let Some(x) = var("MAX_LEVEL") {
+        o.max_level = x as u8;
+    }
+    if let Some(x) = var("MAX_ANGLE") {
+        o.max_normal_angle = x;
+    }
+    if let Some(x) = var("SUS_EPS") {
+        o.sus.epsilon = x;
+    }
+    if let Some(x) = var("SUS_TOL") {
+        o.sus.tolerance = x;
+    }
+    if let Some(x) = var("SUS_SWEEPS") {
+        o.sus.max_sweeps = x as usize;
+    }
+    if let Some(x) = var("SUS_STALL") {
+        o.sus.stall_sweeps = x as usize;
+    }
+    if let Some(x) = var("SUS_POWER") {
+        o.sus.power = x;
+    }
+    if let Some(x) = var("SUS_WAKE") {
+        o.sus.wake_fraction = x;
+    }
+    if std::env::var("SUS_KAPPA").is_ok() {
+        o.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;
+    }
+    o
+}

@@ -182,20 +182,24 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
 }
 
 /// One mapping of the forest's leaf mesh: chord layer, Pi on the boundary nodes, harmonic
-/// relocation, SUS.
-struct Attempt {
+/// relocation, SUS (valid or not; see `outcome`).
+pub struct Attempt {
     /// #P meccano positions after SUS (boundary nodes slid in their faces and edges).
-    unit: Vec<Point3>,
-    tets: Vec<[u32; 4]>,
-    boundary: Vec<bool>,
+    pub unit: Vec<Point3>,
+    pub tets: Vec<[u32; 4]>,
+    pub boundary: Vec<bool>,
     /// Forest element id of each tetrahedron's leaf.
-    leaf_of_tet: Vec<u32>,
-    forest_leaves: usize,
-    chord_splits: usize,
-    outcome: crate::sus::sweep::SusOutcome,
+    pub leaf_of_tet: Vec<u32>,
+    pub forest_leaves: usize,
+    pub chord_splits: usize,
+    /// SUS's positions in the solid, its sweep log and why it stopped.
+    pub outcome: crate::sus::sweep::SusOutcome,
 }
 
-fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, guard: SlideGuard, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
+/// Maps the forest's current leaf mesh onto the solid and untangles it once (no retry, no
+/// parametric repair): the stage [`mesh_solid`] repeats, public so diagnostics can inspect a
+/// failed attempt. Stage times are added to `times`.
+pub fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, guard: SlideGuard, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
     let (origin, edge) = map.cube();
     let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
     let leaves = forest.leaf_mesh();
