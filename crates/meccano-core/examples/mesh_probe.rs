@@ -79,7 +79,7 @@ fn main() {
     println!("tets {} nodes {} boundary {}", tets.len(), n, boundary.iter().filter(|&&b| b).count());
     println!("mapping and sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
     for r in out.log.iter() {
-        println!("  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} moved {}", r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.moved_nodes);
+        println!("  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} visited {} moved {} {:.3} s", r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.visited_nodes, r.moved_nodes, r.seconds);
     }
     {
         let bf0 = boundary_faces(&tets);

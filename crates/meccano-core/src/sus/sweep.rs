@@ -27,7 +27,7 @@ use super::objective::{node_objective, node_objective_value, Metric};
 use super::submesh::Submeshes;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::predicates::orient3d;
-use crate::geometry::quality::{mesh_quality, sigma, TetQuality};
+use crate::geometry::quality::{mesh_quality, sigma, tet_quality, TetQuality};
 use crate::geometry::tet_mesh::boundary_faces;
 use crate::geometry::{bbox_diagonal, cross, dot, norm, sub, Point3};
 use rayon::prelude::*;
@@ -247,6 +247,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
             near_inverted = near_inverted_elements(n, tets, &inverted, &submesh, RESCUE_RINGS);
         }
         let mut next_awake = vec![false; n];
+        let mut moved_list: Vec<u32> = Vec::new();
         let (mut visited, mut moved_nodes) = (0, 0);
         let mut max_rel: f64 = 0.0;
         for class in &classes {
@@ -288,6 +289,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                     }
                 }
                 moved_nodes += 1;
+                moved_list.push(v);
                 max_rel = max_rel.max(rel);
                 if rel > opts.wake_fraction {
                     next_awake[v as usize] = true;
@@ -297,7 +299,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         }
         awake = next_awake;
         let seconds = start.elapsed().as_secs_f64();
-        (quality, inverted) = mesh_quality(&pts, tets);
+        refresh_quality(&pts, tets, &submesh, &moved_list, &mut quality, &mut inverted);
         let rec = record(sweep, state.delta, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
         let prev_mean = log.last().map_or(0.0, |r| r.mean_q1_or_q2(opts.metric));
         log.push(rec);
@@ -430,6 +432,27 @@ fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &
     // sigma_min >= eps with an exactly inverted element cannot happen (sigma's relative error is
     // far below eps), but keep the barrier's safeguards if it ever does.
     SweepState { delta, node_scale, floor: (delta == 0.0).then(floor) }
+}
+
+/// Recomputes the quality and inverted flag of the tetrahedra around the moved nodes only (the
+/// others kept their vertices): the sweeps around the last few inverted elements move a few
+/// thousand nodes of a mesh of hundreds of thousands, and measuring every element after each
+/// of them took a quarter of SUS's time.
+fn refresh_quality(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moved: &[u32], quality: &mut [TetQuality], inverted: &mut [bool]) {
+    if moved.len() * 8 > pts.len() {
+        let (q, inv) = mesh_quality(pts, tets);
+        quality.copy_from_slice(&q);
+        inverted.copy_from_slice(&inv);
+        return;
+    }
+    let mut touched: Vec<u32> = moved.iter().flat_map(|&v| submesh.tets(v).iter().copied()).collect();
+    touched.sort_unstable();
+    touched.dedup();
+    let fresh: Vec<(TetQuality, bool)> = touched.par_iter().map(|&t| tet_quality(&tets[t as usize].map(|i| pts[i as usize]))).collect();
+    for (&t, (q, inv)) in touched.iter().zip(fresh) {
+        quality[t as usize] = q;
+        inverted[t as usize] = inv;
+    }
 }
 
 fn metric_quality(metric: Metric, q: &TetQuality) -> f64 {
