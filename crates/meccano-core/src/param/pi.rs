@@ -30,8 +30,10 @@ enum Node {
 struct FaceIndex {
     tris: Vec<ParamTri>,
     nodes: Vec<Node>,
-    /// Leaf contents, copied in leaf order so a query reads one contiguous run.
-    items: Vec<ParamTri>,
+    /// Leaf contents in leaf order (indices into `tris`): a triangle lies in every leaf its box
+    /// touches, 41 leaves on average on nefertiti, whose map shrinks regions by orders of
+    /// magnitude next to large triangles; copies of the triangles there took 274 MB.
+    items: Vec<u32>,
 }
 
 /// Point location over the six faces.
@@ -99,7 +101,7 @@ impl PiIndex {
                 Node::Leaf { start, len } => {
                     let run = &fi.items[start as usize..(start + len) as usize];
                     let mut best = (f64::NEG_INFINITY, 0usize, [0.0; 3]);
-                    for (k, t) in run.iter().enumerate() {
+                    for (k, t) in run.iter().map(|&i| &fi.tris[i as usize]).enumerate() {
                         let (dx, dy) = (st[0] - t.o[0], st[1] - t.o[1]);
                         let l1 = t.inv[0][0] * dx + t.inv[0][1] * dy;
                         let l2 = t.inv[1][0] * dx + t.inv[1][1] * dy;
@@ -119,7 +121,8 @@ impl PiIndex {
                         let s = l[0] + l[1] + l[2];
                         l = l.map(|x| x / s);
                     }
-                    return (run[k].id, run[k].verts, l);
+                    let t = &fi.tris[run[k] as usize];
+                    return (t.id, t.verts, l);
                 }
             }
         }
@@ -131,7 +134,7 @@ fn build(fi: &mut FaceIndex, boxes: &[[f64; 4]], at: usize, items: &[u32], sq: [
     let [x0, y0, w] = sq;
     let leaf = |fi: &mut FaceIndex| {
         fi.nodes[at] = Node::Leaf { start: fi.items.len() as u32, len: items.len() as u32 };
-        fi.items.extend(items.iter().map(|&k| fi.tris[k as usize]));
+        fi.items.extend_from_slice(items);
     };
     if items.len() <= LEAF || depth >= MAX_DEPTH {
         return leaf(fi);
