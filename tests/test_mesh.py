@@ -214,3 +214,15 @@ def test_a_mesh_that_cannot_be_untangled_is_a_typed_error_not_an_invalid_mesh():
     s = meccano.read_surface(DATA / "spot.obj", self_intersections=False)
     with pytest.raises(meccano.MeccanoError, match=r"untangling failed: \d+ of \d+ tetrahedra are still inverted"):
         meccano.mesh(s.vertices, s.faces, max_sweeps=1)
+
+
+def test_report_peak_memory_is_the_mesher_process_own(tmp_path):
+    # Linux's ru_maxrss survives fork and exec: a mesher started by a large process reported
+    # its parent's peak (bench_mesh printed the same figure for every run after TetGen's).
+    code = ("import subprocess, sys, numpy as np\n"
+            "ballast = np.ones(80_000_000)\n"  # 640 MB resident in the parent
+            f"subprocess.run([sys.executable, '-m', 'meccano', 'mesh', {str(DATA / 'spot.obj')!r}, '-o', "
+            f"{str(tmp_path / 'm.vtu')!r}, '--report', {str(tmp_path / 'r.json')!r}, '--quiet'], check=True)\n")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    peak = json.loads((tmp_path / "r.json").read_text())["peak_memory_bytes"]
+    assert 10 * 2**20 < peak < 400 * 2**20

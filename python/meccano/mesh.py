@@ -12,7 +12,7 @@ volume.
 """
 from __future__ import annotations
 
-import resource
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -101,7 +101,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     times["total"] = time.perf_counter() - t0
     h_abs = max(out["hausdorff_out_to_in"], out["hausdorff_in_to_out"])
     report["times"] = times
-    report["peak_memory_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    report["peak_memory_bytes"] = peak_rss_bytes()
     report["hausdorff_abs"] = h_abs
     report["hausdorff_rel"] = h_abs / out["diagonal"]
     stats = {k: out[k] for k in ("eps", "forest_leaves", "chord_splits", "untangle_retries", "refine_rounds", "faces_tested",
@@ -110,3 +110,21 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
                                  "cube_origin", "cube_edge")}
     stats["leaf_of_tet"] = out["leaf_of_tet"]
     return MeshResult(points, tets, out["parametric"], out["boundary"], q, report, stats)
+
+
+def peak_rss_bytes() -> int:
+    """This process's peak resident memory. Linux's ru_maxrss survives fork and exec, so a mesher
+    started by a large process would report its parent's peak; VmHWM belongs to this program."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        import resource
+    except ImportError:  # Windows: no portable peak figure without extra packages
+        return 0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak if sys.platform == "darwin" else peak * 1024  # bytes on macOS, KiB elsewhere
