@@ -33,7 +33,7 @@ pub enum MeccanoError {
     ParameterizationFailed(String),
 
     /// The mapped mesh could not be untangled; no mesh is returned rather than an invalid one.
-    #[error("untangling failed: {inverted} of {tets} tetrahedra are still inverted ({why}); they sit where the map folds the boundary (on scans with needle triangles, at fine tolerances): a larger tolerance meshed every test surface")]
+    #[error("untangling failed: {inverted} of {tets} tetrahedra are still inverted ({why}); they sit where the mapped boundary folds over a thin feature or a sharp rim (seen at fine tolerances, e.g. on the ears of a scanned bust): a larger tolerance meshed every test surface")]
     UntanglingFailed { inverted: usize, tets: usize, why: String },
 }
 
