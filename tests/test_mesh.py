@@ -226,3 +226,16 @@ def test_report_peak_memory_is_the_mesher_process_own(tmp_path):
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
     peak = json.loads((tmp_path / "r.json").read_text())["peak_memory_bytes"]
     assert 10 * 2**20 < peak < 400 * 2**20
+
+
+def test_feature_ratio_resolves_the_bunnys_squeezed_ears():
+    s = meccano.read_surface(DATA / "stanford-bunny.obj", fill_holes=True, self_intersections=False)
+    default = meccano.mesh(s.vertices, s.faces)
+    finer = meccano.mesh(s.vertices, s.faces, feature_ratio=0.25)
+    # The default cuts the ear tips (10 % of the diagonal); 0.25 follows them into their corner
+    # of the cube face.
+    assert default.report["hausdorff_rel"] > 0.05
+    assert finer.report["hausdorff_rel"] < 0.03 and finer.report["inverted"] == 0
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(meccano.MeccanoError, match="feature ratio"):
+            meccano.mesh(s.vertices, s.faces, feature_ratio=bad)

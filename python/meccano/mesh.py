@@ -66,7 +66,7 @@ def _progress_bar(enabled: bool):
 
 def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None, *, fill_holes: bool = False,
          merge_tolerance: float = DEFAULT_MERGE_TOLERANCE, min_level: int = 9, max_level: int = 30,
-         max_sweeps: int = 300, progress: bool = False) -> MeshResult:
+         max_sweeps: int = 300, feature_ratio: float | None = None, progress: bool = False) -> MeshResult:
     """Mesh the solid bounded by a surface.
 
     vertices: #V by 3 float; faces: #F by 3 int (0-based). The inputs are not modified.
@@ -75,6 +75,10 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     fill_holes: close holes first (as ``meccano check --fill-holes``).
     min_level: uniform bisections before adapting (3 per halving; 9 = 8 cubes per side).
     max_level: no element is bisected more often than this.
+    feature_ratio: a boundary face is also refined while an input vertex inside it is farther
+    from it than this many times its longest edge (default 1.0). 0.1-0.25 resolves features the
+    map squeezes, such as the bunny's ears (surface error 10.5 % -> 1.7 % of the diagonal at 0.25),
+    at up to 2-3x the elements, but can leave elements pinned at the folds of thin rims.
     Raises the :class:`meccano.SurfaceError` subclass of ``meccano check`` for a bad surface
     (before any meshing), :class:`meccano.MeccanoError` for bad options or a failed stage.
     """
@@ -89,7 +93,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     bar, update = _progress_bar(progress)
     try:
         out = _core.mesh_surface(surf.vertices, surf.faces, eps, eps_rel, int(min_level), int(max_level),
-                                 int(max_sweeps), update)
+                                 int(max_sweeps), None if feature_ratio is None else float(feature_ratio), update)
     finally:
         if bar is not None:
             bar.close()

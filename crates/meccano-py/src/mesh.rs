@@ -12,10 +12,11 @@ use pyo3::types::PyDict;
 
 /// Meshes the solid bounded by a checked surface (V #V by 3, F #F by 3, outward).
 /// `eps` absolute or `eps_rel` relative tolerance on d(T) (at most one; neither = default);
+/// `feature_ratio` the sample-distance ratio of the refinement (None = the core's default);
 /// `progress(stage, done, total)` is called with the GIL as the stages advance.
 /// Returns a dict of arrays (points, tets, parametric, boundary, leaf_of_tet) and statistics.
 #[pyfunction]
-#[pyo3(signature = (vertices, faces, eps, eps_rel, min_level, max_level, max_sweeps, progress))]
+#[pyo3(signature = (vertices, faces, eps, eps_rel, min_level, max_level, max_sweeps, feature_ratio, progress))]
 #[allow(clippy::too_many_arguments)]
 fn mesh_surface<'py>(
     py: Python<'py>,
@@ -26,6 +27,7 @@ fn mesh_surface<'py>(
     min_level: u32,
     max_level: u8,
     max_sweeps: usize,
+    feature_ratio: Option<f64>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = points(&vertices, "vertices")?;
@@ -38,6 +40,9 @@ fn mesh_surface<'py>(
     };
     let mut opts = MeshOptions { tolerance, min_level, max_level, ..MeshOptions::default() };
     opts.sus.max_sweeps = max_sweeps;
+    if let Some(r) = feature_ratio {
+        opts.max_sample_ratio = r;
+    }
     let out = py
         .detach(|| {
             let map = parameterize(&v, &f, &Default::default())?;

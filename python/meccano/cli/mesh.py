@@ -30,6 +30,10 @@ def add_parser(sub):
     p.add_argument("--png", metavar="PREFIX", help="write PREFIX_section.png, PREFIX_quality.png, PREFIX_boundary.png")
     p.add_argument("--fill-holes", action="store_true", help="close the surface's holes first")
     p.add_argument("--min-level", type=int, default=9, help="uniform bisections before adapting (default 9)")
+    p.add_argument("--feature-ratio", type=float, default=None, metavar="R",
+                   help="also refine a boundary face while an input vertex inside it is farther from it than R times "
+                        "its longest edge (default 1.0; 0.1-0.25 resolves squeezed features such as the bunny's ears, "
+                        "at up to 2-3x the elements)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -42,7 +46,7 @@ def run(args) -> int:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
     try:
         res = mesh(v, f, eps=args.eps, eps_rel=args.eps_rel, fill_holes=args.fill_holes,
-                   min_level=args.min_level, progress=not args.quiet)
+                   min_level=args.min_level, feature_ratio=args.feature_ratio, progress=not args.quiet)
     except SurfaceError as e:
         print(format_report(e.report, title=str(args.surface)), file=sys.stderr)
         if e.report.get("genus"):

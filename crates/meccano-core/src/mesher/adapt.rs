@@ -5,7 +5,7 @@
 use super::approximation::{mapped_corners, normal_deviation, sampled_distance, SampleIndex};
 use super::boundary_map::BoundaryMap;
 use crate::bisection::Forest;
-use crate::error::Result;
+use crate::error::{MeccanoError, Result};
 use rayon::prelude::*;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +50,12 @@ pub struct AdaptStats {
 /// Output: statistics; the forest holds the refined mesh.
 pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &AdaptOptions, progress: &mut dyn FnMut(usize, usize)) -> Result<AdaptStats> {
     let mut stats = AdaptStats::default();
+    if !(opts.max_sample_ratio > 0.0) {
+        return Err(MeccanoError::InvalidInput(format!("the feature ratio must be > 0 (infinity switches its test off), got {}", opts.max_sample_ratio)));
+    }
+    if !(opts.max_normal_angle > 0.0 && opts.max_normal_angle <= 180.0) {
+        return Err(MeccanoError::InvalidInput(format!("the fold angle must be in (0, 180] degrees, got {}", opts.max_normal_angle)));
+    }
     if opts.min_level > 0 {
         forest.refine_times(&forest.leaves(), opts.min_level, &mut ())?;
     }
