@@ -30,7 +30,7 @@ fn main() {
                     };
                     let face = ((u() * 6.0) as u8).min(5);
                     let p = meccano_core::param::cube::from_face(face, [u(), u()]);
-                    [0, 1, 2].map(|k| m.origin[k] + m.edge * p[k])
+                    m.to_user(p)
                 })
                 .collect();
             let t = Instant::now();

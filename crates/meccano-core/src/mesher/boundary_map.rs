@@ -25,6 +25,12 @@ pub trait BoundaryMap: Sync {
     /// output's parametric coordinates refer to.
     fn cube(&self) -> (Point3, f64);
 
+    /// A unit-cube point in the user's cube (the frame of the output's parametric coordinates).
+    fn unit_to_user(&self, q: Point3) -> Point3 {
+        let (origin, edge) = self.cube();
+        [0, 1, 2].map(|k| origin[k] + edge * q[k])
+    }
+
     /// Surface points whose preimages are known, as (unit-cube point, surface point): for a
     /// triangulated surface its vertices. Refinement measures d(T) at those inside T too, so
     /// a feature that falls between T's Gauss points (a thin ear squeezed into a corner of
@@ -254,7 +260,7 @@ impl BoundaryMap for crate::param::CubeMap {
     }
 
     fn map_points(&self, q: &[Point3]) -> Result<Vec<Point3>> {
-        let user: Vec<Point3> = q.iter().map(|p| [0, 1, 2].map(|k| self.origin[k] + self.edge * p[k])).collect();
+        let user: Vec<Point3> = q.iter().map(|&p| self.to_user(p)).collect();
         Ok(self.pi(&user)?.0)
     }
 

@@ -128,13 +128,12 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let mut retries = 0;
     let mut best_left: Option<usize> = None;
     let mut guard = SlideGuard::CubeFaces;
-    let (origin, edge) = map.cube();
     loop {
         let attempt = map_and_untangle(map, &forest, opts, guard, &mut times, progress)?;
         if attempt.outcome.valid() {
             // In the output's own coordinates, so rounding cannot flip a thin parametric element.
             let t = Instant::now();
-            let parametric = attempt.unit.iter().map(|&q| [0, 1, 2].map(|k| origin[k] + edge * q[k])).collect();
+            let parametric = attempt.unit.iter().map(|&q| map.unit_to_user(q)).collect();
             let parametric = untangle_parametric(parametric, &attempt.tets);
             times.sus += t.elapsed().as_secs_f64();
             match parametric {
@@ -200,8 +199,7 @@ pub struct Attempt {
 /// parametric repair): the stage [`mesh_solid`] repeats, public so diagnostics can inspect a
 /// failed attempt. Stage times are added to `times`.
 pub fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, guard: SlideGuard, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
-    let (origin, edge) = map.cube();
-    let to_user = |q: Point3| [0, 1, 2].map(|k| origin[k] + edge * q[k]);
+    let to_user = |q: Point3| map.unit_to_user(q);
     let leaves = forest.leaf_mesh();
     let forest_leaves = leaves.tets.len();
 

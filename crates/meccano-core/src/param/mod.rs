@@ -254,8 +254,9 @@ impl CubeMap {
         self.uvw.iter().map(|&q| self.to_user(q)).collect()
     }
 
+    /// A unit-cube point in user coordinates.
     #[inline]
-    fn to_user(&self, q: Point3) -> Point3 {
+    pub fn to_user(&self, q: Point3) -> Point3 {
         [0, 1, 2].map(|k| self.origin[k] + self.edge * q[k])
     }
 

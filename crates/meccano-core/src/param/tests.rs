@@ -35,7 +35,7 @@ fn random_cube_points(m: &CubeMap, n: usize, seed: u64) -> Vec<Point3> {
         .map(|_| {
             let face = ((u() * 6.0) as u8).min(5);
             let q = cube::from_face(face, [u(), u()]);
-            [0, 1, 2].map(|k| m.origin[k] + m.edge * q[k])
+            m.to_user(q)
         })
         .collect()
 }
