@@ -28,7 +28,8 @@ pub fn untangle_parametric(parametric: Vec<Point3>, tets: &[[u32; 4]]) -> Result
     // smoothed, only one-to-one, and inner nodes far from the slides keep their place.
     let opts = SusOptions { tolerance: f64::INFINITY, max_sweeps: 200, stall_sweeps: 40, ..SusOptions::default() };
     let out = untangle_and_smooth(&parametric, tets, &[], BoundaryMode::Fixed, &opts)?;
-    let left = mesh_quality(&out.points, tets).1.iter().filter(|&&b| b).count();
+    // The sweep log counts inverted elements over the whole mesh by the exact predicate.
+    let left = out.log.last().map_or(0, |r| r.inverted);
     if left > 0 {
         return Err(MeccanoError::UntanglingFailed {
             inverted: left,
