@@ -248,7 +248,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         }
         let mut next_awake = vec![false; n];
         let mut moved_list: Vec<u32> = Vec::new();
-        let (mut visited, mut moved_nodes) = (0, 0);
+        let mut visited = 0;
         let mut max_rel: f64 = 0.0;
         for class in &classes {
             let visit = |v: u32| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0 || near_inverted[v as usize]);
@@ -288,7 +288,6 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         chart.moved(v, uv);
                     }
                 }
-                moved_nodes += 1;
                 moved_list.push(v);
                 max_rel = max_rel.max(rel);
                 if rel > opts.wake_fraction {
@@ -300,6 +299,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         awake = next_awake;
         let seconds = start.elapsed().as_secs_f64();
         refresh_quality(&pts, tets, &submesh, &moved_list, &mut quality, &mut inverted);
+        let moved_nodes = moved_list.len();
         let rec = record(sweep, state.delta, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
         let prev_mean = log.last().map_or(0.0, |r| r.mean_q1_or_q2(opts.metric));
         log.push(rec);
