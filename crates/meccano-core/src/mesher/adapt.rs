@@ -62,6 +62,8 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
     let cos_max = opts.max_normal_angle.to_radians().cos();
     let samples = SampleIndex::new(&map.samples());
     let floor = 0.25 * opts.eps.cbrt();
+    // An input vertex inside the face too far from the mapped face: a feature the face misses.
+    let misses_feature = |far: f64, longest: f64| far > (opts.max_sample_ratio * longest).max(floor);
     // None = every leaf is a candidate (first round).
     let mut candidate: Option<Vec<bool>> = None;
     loop {
@@ -79,7 +81,7 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
                 let p = mapped_corners(map, tri)?;
                 let (d, far, longest) = sampled_distance(map, &samples, tri, p)?;
                 let coarse = level < opts.max_level && (d > opts.eps || normal_deviation(map, tri, p)? < cos_max);
-                let feature = level < opts.max_feature_level && far > (opts.max_sample_ratio * longest).max(floor);
+                let feature = level < opts.max_feature_level && misses_feature(far, longest);
                 Ok((coarse || feature).then_some(f.leaf))
             })
             .collect::<Result<_>>()?;
@@ -104,6 +106,6 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
         })
         .collect::<Result<_>>()?;
     stats.max_distance = all.iter().map(|x| x.0).fold(0.0, f64::max);
-    stats.faces_at_level_cap = all.iter().filter(|&&(d, far, longest)| d > opts.eps || far > (opts.max_sample_ratio * longest).max(floor)).count();
+    stats.faces_at_level_cap = all.iter().filter(|&&(d, far, longest)| d > opts.eps || misses_feature(far, longest)).count();
     Ok(stats)
 }
