@@ -37,7 +37,7 @@ def main(surface=DATA / "nefertiti.obj", runs=3, n_points=2_000_000):
     print(f"{surface.name}: {len(v)} vertices, {len(f)} triangles, bijective={cm.is_bijective()}")
     print(f"  runs: {', '.join(f'{x:.3f}' for x in times)} s; last run: sphere {s['seconds_sphere']:.3f} s "
           f"({s['sphere_steps']} steps), patches {s['seconds_patches']:.3f} s, solve {s['seconds_solve']:.3f} s, "
-          f"validate {s['seconds_validate']:.3f} s, Pi index {s['seconds_index']:.3f} s")
+          f"({s['orientations_solved']} orientations, validation included), Pi index {s['seconds_index']:.3f} s")
     rng = np.random.default_rng(0)
     p = random_cube_points(cm, n_points, rng)
     pi_times = []

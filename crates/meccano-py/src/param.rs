@@ -132,7 +132,8 @@ impl PyCubeMap {
         d.set_item("seconds_sphere", s.seconds_sphere)?;
         d.set_item("seconds_patches", s.seconds_patches)?;
         d.set_item("seconds_solve", s.seconds_solve)?;
-        d.set_item("seconds_validate", s.seconds_validate)?;
+        d.set_item("orientations_solved", s.orientations_solved)?;
+        d.set_item("mean_conformal_distortion", s.mean_conformal_distortion)?;
         d.set_item("seconds_index", s.seconds_index)?;
         d.set_item("rotation", self.inner.rotation.to_vec())?;
         Ok(d)
@@ -142,13 +143,7 @@ impl PyCubeMap {
 /// Parameterizes a closed genus-0 surface onto a cube's boundary.
 #[pyfunction]
 #[pyo3(signature = (vertices, triangles, center=None, edge=None))]
-fn cube_map<'py>(
-    py: Python<'py>,
-    vertices: PyReadonlyArray2<'py, f64>,
-    triangles: PyReadonlyArray2<'py, i64>,
-    center: Option<[f64; 3]>,
-    edge: Option<f64>,
-) -> PyResult<PyCubeMap> {
+fn cube_map<'py>(py: Python<'py>, vertices: PyReadonlyArray2<'py, f64>, triangles: PyReadonlyArray2<'py, i64>, center: Option<[f64; 3]>, edge: Option<f64>) -> PyResult<PyCubeMap> {
     let v = points(&vertices, "vertices")?;
     let f = indices::<3>(&triangles, "triangle", v.len())?;
     let opts = ParamOptions { cube: CubePlacement { center, edge }, ..Default::default() };

@@ -24,6 +24,7 @@ use crate::error::{MeccanoError, Result};
 use crate::geometry::{cross, dot, Point3};
 use cube::Face;
 use mean_value::Weights;
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 /// Where the cube is. `None` fields take the default: centred at the solid's volume centroid,
@@ -64,6 +65,11 @@ pub struct ParamOptions {
     pub cube: CubePlacement,
     /// Labellings tried in order.
     pub labellings: Vec<Labelling>,
+    /// Valid cube orientations whose patches are solved; the least distorted map is kept.
+    pub orientations_solved: usize,
+    /// Which of the solved maps, by increasing distortion (0: the least distorted). The
+    /// mesher takes the next one when a map leaves elements it cannot untangle.
+    pub orientation_rank: usize,
 }
 
 impl Default for ParamOptions {
@@ -75,6 +81,8 @@ impl Default for ParamOptions {
             // Measured (docs/dev/parameterization.md): the Tutte sphere is valid on every test surface and the
             // fastest; the flow fails on the dumbbell and the C-tube.
             labellings: vec![Labelling::TutteSphere, Labelling::Flow, Labelling::Central],
+            orientations_solved: 6,
+            orientation_rank: 0,
         }
     }
 }
@@ -91,13 +99,18 @@ pub struct ParamStats {
     pub rejected_labellings: usize,
     /// The labelling that gave the patches (see [`Labelling`]).
     pub labelling: &'static str,
+    /// Valid orientations solved, how many of them gave a one-to-one map, and the chosen
+    /// map's mean conformal distortion.
+    pub orientations_solved: usize,
+    pub orientations_valid: usize,
+    pub mean_conformal_distortion: f64,
     /// Patches that needed the uniform-weight fallback to be one-to-one.
     pub uniform_fallback: Vec<Face>,
     /// Time spent computing spherical (or radial) images, over all labellings tried.
     pub seconds_sphere: f64,
     pub seconds_patches: f64,
+    /// Mean value solves and their exact validation, over every orientation solved.
     pub seconds_solve: f64,
-    pub seconds_validate: f64,
     pub seconds_index: f64,
 }
 
@@ -135,9 +148,12 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     let he = topology::check_genus0_surface(v, f)?;
     let mut stats = ParamStats::default();
     // Labellings in order until one gives a valid decomposition (each tries 65 orientations).
+    // Of its valid orientations the first `orientations_solved` are solved and the one whose
+    // map is least distorted is kept: the patch layout decides the mesh's quality (nefertiti,
+    // default tolerance: mean conformal distortion 2.96 -> mean q1 0.607, 1.28 -> 0.751).
     let t1 = Instant::now();
     let mut errors = Vec::new();
-    let mut found = None;
+    let mut solved_maps: Vec<(f64, patches::Decomposition, Solved)> = Vec::new();
     for &lab in &opts.labellings {
         let t0 = Instant::now();
         let dirs = match lab {
@@ -156,46 +172,50 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
             Labelling::TutteSphere => sphere::tutte_sphere(v, f)?,
         };
         stats.seconds_sphere += t0.elapsed().as_secs_f64();
-        match patches::decompose(v, f, &he, &dirs, &opts.patches) {
-            Ok(d) => {
+        let mut solved = 0;
+        let mut failure = None;
+        let visited = patches::for_each_decomposition(v, f, &he, &dirs, &opts.patches, &mut |d| {
+            let t = Instant::now();
+            let outcome = solve_patches(&d);
+            stats.seconds_solve += t.elapsed().as_secs_f64();
+            match outcome {
+                Ok(s) => solved_maps.push((mean_conformal_distortion(&d.v, &d.f, &d.label, &s.uvw), d, s)),
+                Err(e) => failure = Some(e),
+            }
+            solved += 1;
+            if solved >= opts.orientations_solved.max(1) {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        });
+        stats.orientations_solved += solved;
+        match visited {
+            Ok(_) if !solved_maps.is_empty() => {
                 stats.labelling = lab.name();
-                found = Some(d);
                 break;
             }
+            Ok(_) => errors.push(format!("{}: {}", lab.name(), failure.map_or_else(String::new, |e| e.to_string()))),
             Err(e) => errors.push(format!("{}: {e}", lab.name())),
         }
     }
-    let Some(mut d) = found else {
+    if solved_maps.is_empty() {
         return Err(MeccanoError::ParameterizationFailed(format!("no labelling gave six valid patches ({})", errors.join("; "))));
-    };
-    stats.seconds_patches = t1.elapsed().as_secs_f64();
+    }
+    // Stable sort: equal scores keep the patch-balance order.
+    solved_maps.sort_by(|a, b| a.0.total_cmp(&b.0));
+    stats.orientations_valid = solved_maps.len();
+    if opts.orientation_rank >= solved_maps.len() {
+        return Err(MeccanoError::InvalidInput(format!("orientation rank {} asked, but only {} cube orientations gave a valid map", opts.orientation_rank, solved_maps.len())));
+    }
+    let (score, mut d, solved) = solved_maps.swap_remove(opts.orientation_rank);
+    drop(solved_maps);
+    stats.seconds_patches = t1.elapsed().as_secs_f64() - stats.seconds_solve;
     stats.splits = d.splits;
     stats.rejected_labellings = d.rejected;
-
-    let t2 = Instant::now();
-    let dhe = topology::HalfEdges::new(d.v.len(), &d.f)?;
-    let mut weights = [Weights::MeanValue; 6];
-    let mut uvw = mean_value::parameterize_patches(&d, &weights)?;
-    stats.seconds_solve = t2.elapsed().as_secs_f64();
-    let t3 = Instant::now();
-    let mut checks = validate::validate(&d.f, &d.label, &uvw, &dhe);
-    // Repair: patches that round-off folded get Tutte's weights (the best-conditioned convex
-    // combination); the map is only returned once every patch passes.
-    let failing: Vec<Face> = checks.iter().filter(|c| !c.is_bijective()).map(|c| c.face).collect();
-    if !failing.is_empty() {
-        for &face in &failing {
-            weights[face as usize] = Weights::Uniform;
-        }
-        uvw = mean_value::parameterize_patches(&d, &weights)?;
-        checks = validate::validate(&d.f, &d.label, &uvw, &dhe);
-        stats.uniform_fallback = failing;
-    }
-    if let Some(c) = checks.iter().find(|c| !c.is_bijective()) {
-        return Err(MeccanoError::ParameterizationFailed(format!(
-            "patch {} is not one-to-one even with uniform weights: {} flipped, {} degenerate of {} triangles, boundary {}",
-            c.face, c.flipped, c.degenerate, c.triangles, if c.boundary_ok { "ok" } else { "not winding once" })));
-    }
-    stats.seconds_validate = t3.elapsed().as_secs_f64();
+    stats.mean_conformal_distortion = score;
+    stats.uniform_fallback = solved.uniform_fallback;
+    let (uvw, checks) = (solved.uvw, solved.checks);
 
     let (origin, edge) = placement(v, f, &opts.cube)?;
     let t4 = Instant::now();
@@ -216,6 +236,60 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
         stats,
         index,
     })
+}
+
+/// A decomposition's patches mapped onto their squares and proven one-to-one.
+struct Solved {
+    uvw: Vec<Point3>,
+    checks: Vec<validate::PatchCheck>,
+    uniform_fallback: Vec<Face>,
+}
+
+/// Floater's mean value map of every patch, validated with exact predicates; patches that
+/// round-off folded get Tutte's weights (the best-conditioned convex combination). An error if
+/// a patch is still not one-to-one.
+fn solve_patches(d: &patches::Decomposition) -> Result<Solved> {
+    let dhe = topology::HalfEdges::new(d.v.len(), &d.f)?;
+    let mut weights = [Weights::MeanValue; 6];
+    let mut uvw = mean_value::parameterize_patches(d, &weights)?;
+    let mut checks = validate::validate(&d.f, &d.label, &uvw, &dhe);
+    let failing: Vec<Face> = checks.iter().filter(|c| !c.is_bijective()).map(|c| c.face).collect();
+    if !failing.is_empty() {
+        for &face in &failing {
+            weights[face as usize] = Weights::Uniform;
+        }
+        uvw = mean_value::parameterize_patches(d, &weights)?;
+        checks = validate::validate(&d.f, &d.label, &uvw, &dhe);
+    }
+    if let Some(c) = checks.iter().find(|c| !c.is_bijective()) {
+        return Err(MeccanoError::ParameterizationFailed(format!(
+            "patch {} is not one-to-one even with uniform weights: {} flipped, {} degenerate of {} triangles, boundary {}",
+            c.face,
+            c.flipped,
+            c.degenerate,
+            c.triangles,
+            if c.boundary_ok { "ok" } else { "not winding once" }
+        )));
+    }
+    Ok(Solved { uvw, checks, uniform_fallback: failing })
+}
+
+/// Mean sigma_1 / sigma_2 of the map, weighted by each triangle's area in the cube (its share
+/// of the mesh the meccano will hold), each capped at 10 so a few slivers do not decide.
+fn mean_conformal_distortion(v: &[Point3], f: &[[u32; 3]], label: &[Face], uvw: &[Point3]) -> f64 {
+    let (mut sum, mut weight) = (0.0, 0.0);
+    for (tri, &face) in f.iter().zip(label) {
+        let p = tri.map(|i| cube::to_face(face, uvw[i as usize]));
+        let area = 0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]));
+        let c = distortion::conformal_distortion(tri.map(|i| v[i as usize]), p).min(10.0);
+        sum += c * area.abs();
+        weight += area.abs();
+    }
+    if weight > 0.0 {
+        sum / weight
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Enclosed volume and its centroid.

@@ -14,6 +14,7 @@ use super::sphere::tri_area;
 use super::topology::{head, prev, tail, tri_of, HalfEdges};
 use crate::error::{MeccanoError, Result};
 use crate::geometry::{cross, dot, norm, sub, Point3};
+use std::ops::ControlFlow;
 
 /// A patch decomposition on a (possibly refined) copy of the surface.
 #[derive(Debug, Clone)]
@@ -68,9 +69,20 @@ impl Default for PatchOptions {
 }
 
 /// Labels (#F) of V (#V), F (#F by 3) from the sphere image `sphere` (#V unit vectors),
-/// validated, with dividing edges split. Tries orientations from the most balanced down;
-/// fails with a typed error if none yields a valid decomposition.
+/// validated, with dividing edges split: the first valid orientation, from the most balanced
+/// down. Fails with a typed error if none yields a valid decomposition.
 pub fn decompose(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions) -> Result<Decomposition> {
+    let mut first = None;
+    for_each_decomposition(v, f, he, sphere, opts, &mut |d| {
+        first = Some(d);
+        ControlFlow::Break(())
+    })?;
+    Ok(first.expect("for_each_decomposition succeeds only after a visit"))
+}
+
+/// Hands every valid decomposition, in the order of [`decompose`], to `visit` until it breaks.
+/// Returns how many were visited; fails with a typed error if none was valid.
+pub fn for_each_decomposition(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, visit: &mut dyn FnMut(Decomposition) -> ControlFlow<()>) -> Result<usize> {
     let area: Vec<f64> = f.iter().map(|t| tri_area(v, t)).collect();
     let centers: Vec<Point3> = f
         .iter()
@@ -92,6 +104,7 @@ pub fn decompose(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3]
         candidates.swap(0, 1);
     }
     let mut reasons = Vec::new();
+    let mut visited = 0;
     for (rejected, (r, _)) in candidates.iter().enumerate() {
         // Exact patch boundaries first (see `exact_cut`); whole-triangle labels if the cut is
         // degenerate or its patches fail the validation.
@@ -101,7 +114,11 @@ pub fn decompose(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3]
                 if let Some((corners, curves)) = valid {
                     let mut d = Decomposition { v: cut.v, f: cut.f, parent: cut.parent, label: cut.label, corners, curves, rotation: *r, splits: 0, rejected };
                     split_dividing_edges(&mut d)?;
-                    return Ok(d);
+                    visited += 1;
+                    if visit(d).is_break() {
+                        return Ok(visited);
+                    }
+                    continue;
                 }
             }
         }
@@ -109,30 +126,22 @@ pub fn decompose(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3]
         cleanup(v, f, he, &area, &mut label);
         match validate_labels(f, he, &label) {
             Ok((corners, curves)) => {
-                let mut d = Decomposition {
-                    v: v.to_vec(),
-                    f: f.to_vec(),
-                    parent: (0..f.len() as u32).collect(),
-                    label,
-                    corners,
-                    curves,
-                    rotation: *r,
-                    splits: 0,
-                    rejected,
-                };
+                let mut d = Decomposition { v: v.to_vec(), f: f.to_vec(), parent: (0..f.len() as u32).collect(), label, corners, curves, rotation: *r, splits: 0, rejected };
                 split_dividing_edges(&mut d)?;
-                return Ok(d);
+                visited += 1;
+                if visit(d).is_break() {
+                    return Ok(visited);
+                }
             }
             Err(why) => reasons.push(why),
         }
     }
+    if visited > 0 {
+        return Ok(visited);
+    }
     reasons.sort();
     reasons.dedup();
-    Err(MeccanoError::InvalidInput(format!(
-        "no valid six-patch decomposition in {} cube orientations: {}",
-        candidates.len(),
-        reasons.join("; ")
-    )))
+    Err(MeccanoError::InvalidInput(format!("no valid six-patch decomposition in {} cube orientations: {}", candidates.len(), reasons.join("; "))))
 }
 
 fn identity() -> [[f64; 3]; 3] {

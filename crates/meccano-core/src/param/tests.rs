@@ -139,10 +139,12 @@ fn validation_catches_a_fold() {
     let m = parameterize(&v, &f, &ParamOptions::default()).unwrap();
     let he = topology::HalfEdges::new(m.v.len(), &m.f).unwrap();
     // Move one interior vertex of a patch across its neighbours.
-    let interior = (0..m.v.len()).find(|&i| {
-        let q = m.uvw[i];
-        q.iter().filter(|&&c| c == 0.0 || c == 1.0).count() == 1
-    }).unwrap();
+    let interior = (0..m.v.len())
+        .find(|&i| {
+            let q = m.uvw[i];
+            q.iter().filter(|&&c| c == 0.0 || c == 1.0).count() == 1
+        })
+        .unwrap();
     let mut uvw = m.uvw.clone();
     let face = (0..6u8).find(|&fc| uvw[interior][cube::axis(fc)] == cube::side(fc) as f64).unwrap();
     let st = cube::to_face(face, uvw[interior]);
@@ -181,19 +183,55 @@ fn bad_surfaces_are_refused() {
 }
 
 /// With zig-zag patch boundaries fandisk had 2 folded grid triangles at 16 per side and 25 at
-/// 64, nearly all at the cube's edges; exact boundaries leave none.
+/// 64, nearly all at the cube's edges; exact boundaries leave none. Both in the first valid
+/// orientation (the least distorted of six folds one grid triangle at 64, at no cube edge:
+/// a fold inside a patch, which the exact cut does not address).
 #[test]
 fn exact_patch_boundaries_leave_no_folded_mapped_triangle() {
     let folded_grid_triangles = |m: &CubeMap, v: &[Point3], f: &[[u32; 3]], n: usize| distortion::folded_on_grid(m, v, f, n).unwrap().0;
     let (v, f) = surface("fandisk");
-    let m = parameterize(&v, &f, &ParamOptions::default()).unwrap();
+    let first = ParamOptions { orientations_solved: 1, ..ParamOptions::default() };
+    let m = parameterize(&v, &f, &first).unwrap();
     assert!(m.is_bijective());
     for n in [16, 64] {
         assert_eq!(folded_grid_triangles(&m, &v, &f, n), 0, "grid {n}");
     }
     // The whole-triangle labelling this replaces does fold (so the test can fail).
-    let mut zigzag = ParamOptions::default();
+    let mut zigzag = first.clone();
     zigzag.patches.exact_boundaries = false;
     let z = parameterize(&v, &f, &zigzag).unwrap();
     assert!(folded_grid_triangles(&z, &v, &f, 64) > 0);
+}
+
+/// The kept map is the least distorted of the first `orientations_solved` valid orientations,
+/// each solved here again on its own; and on nefertiti it beats the first valid one, which the
+/// patch-balance order alone would have kept (measured: area-weighted mean conformal
+/// distortion 1.62 -> 1.34, mesh mean q1 0.607 -> 0.751 at the default tolerance).
+#[test]
+fn the_least_distorted_orientation_is_kept() {
+    let (v, f) = surface("nefertiti");
+    let opts = ParamOptions::default();
+    let m = parameterize(&v, &f, &opts).unwrap();
+    assert_eq!(m.stats.labelling, "tutte-sphere");
+    assert_eq!(m.stats.orientations_solved, opts.orientations_solved);
+    let he = topology::check_genus0_surface(&v, &f).unwrap();
+    let dirs = sphere::tutte_sphere(&v, &f).unwrap();
+    let mut scores = Vec::new();
+    patches::for_each_decomposition(&v, &f, &he, &dirs, &opts.patches, &mut |d| {
+        let s = solve_patches(&d).unwrap();
+        scores.push((mean_conformal_distortion(&d.v, &d.f, &d.label, &s.uvw), d.rotation));
+        if scores.len() == opts.orientations_solved {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    let best = scores.iter().min_by(|a, b| a.0.total_cmp(&b.0)).unwrap();
+    assert_eq!(m.stats.mean_conformal_distortion, best.0);
+    assert_eq!(m.rotation, best.1);
+    assert!(best.0 < 0.9 * scores[0].0, "{scores:?}");
+    // The score is the map's own distortion: the kept map's overall mean agrees with it.
+    let overall = m.distortion()[6].conformal.mean;
+    assert!((overall - best.0).abs() < 0.2 * best.0, "{overall} vs {}", best.0);
 }
