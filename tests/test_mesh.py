@@ -124,7 +124,7 @@ def test_report_has_exactly_the_issue_keys(star):
     rep = res.report
     assert set(rep) == {"nodes", "tets", "boundary_nodes", "boundary_faces", "inverted", "q1", "q2", "q3",
                         "times", "peak_memory_bytes", "hausdorff_abs", "hausdorff_rel"}
-    assert set(rep["times"]) == {"intake", "refine", "chords", "map_boundary", "relocate", "sus", "report", "total"}
+    assert set(rep["times"]) == {"intake", "param", "refine", "chords", "map_boundary", "relocate", "sus", "report", "total"}
     q = meccano.quality_report(res.points, res.tets)
     assert rep["q1"] == q["q1"] and rep["q3"] == q["q3"]
 
@@ -231,9 +231,9 @@ def test_report_peak_memory_is_the_mesher_process_own(tmp_path):
 def test_feature_ratio_resolves_the_bunnys_squeezed_ears():
     s = meccano.read_surface(DATA / "stanford-bunny.obj", fill_holes=True, self_intersections=False)
     default = meccano.mesh(s.vertices, s.faces)
-    finer = meccano.mesh(s.vertices, s.faces, feature_ratio=0.25)
-    # The default cuts the ear tips (10 % of the diagonal); 0.25 follows them into their corner
-    # of the cube face.
+    finer = meccano.mesh(s.vertices, s.faces, feature_ratio=0.15)
+    # The default cuts the ear tips (10 % of the diagonal); 0.15 follows them into their corner
+    # of the cube face (measured: 1.2 %, 38k tets; 0.25 gives 4.6 % with this map).
     assert default.report["hausdorff_rel"] > 0.05
     assert finer.report["hausdorff_rel"] < 0.03 and finer.report["inverted"] == 0
     for bad in (0.0, -1.0, float("nan")):

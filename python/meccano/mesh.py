@@ -8,7 +8,8 @@ harmonic relocation of inner nodes -> SUS with boundary nodes sliding on the sur
 
 Pi is the cube parameterization of issue 4 (``meccano param``): six patches mapped onto the
 cube's faces, validated one-to-one; the cube is centred at the volume centroid with the solid's
-volume.
+volume. Of the cube's orientations, the one whose map is least distorted is used (the patch
+layout decides the mesh's quality); if its mesh cannot be untangled, the next one is tried.
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from .surface import DEFAULT_MERGE_TOLERANCE, check_surface
 
 #: Default scale-free tolerance: d(T) <= DEFAULT_EPS_REL * (bounding-box diagonal)^3.
 DEFAULT_EPS_REL = 2e-7
-STAGES = ("refine", "chords", "map", "relocate", "sus", "report")
+STAGES = ("param", "refine", "chords", "map", "relocate", "sus", "report")
 
 
 @dataclass
@@ -55,9 +56,10 @@ def _progress_bar(enabled: bool):
             bar.set_postfix_str(f"refine round {k}: {n} tets")
             return
         if stage not in done:
-            done.add(stage)
-            if len(done) == 1:
+            if stage != "param" and "refine" not in done:
+                done.add("refine")
                 bar.update(1)  # refinement finished when the first later stage reports
+            done.add(stage)
             bar.update(1)
             bar.set_postfix_str(stage)
 
@@ -77,7 +79,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     max_level: no element is bisected more often than this.
     feature_ratio: a boundary face is also refined while an input vertex inside it is farther
     from it than this many times its longest edge (default 1.0). 0.1-0.25 resolves features the
-    map squeezes, such as the bunny's ears (surface error 10.5 % -> 1.7 % of the diagonal at 0.25),
+    map squeezes, such as the bunny's ears (surface error 9.9 % -> 1.2 % of the diagonal at 0.15),
     at up to 2-3x the elements, but can leave elements pinned at the folds of thin rims.
     Raises the :class:`meccano.SurfaceError` subclass of ``meccano check`` for a bad surface
     (before any meshing), :class:`meccano.MeccanoError` for bad options or a failed stage.
@@ -111,7 +113,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     stats = {k: out[k] for k in ("eps", "forest_leaves", "chord_splits", "untangle_retries", "refine_rounds", "faces_tested",
                                  "max_distance", "faces_at_level_cap", "inverted_after_mapping", "sus_sweeps",
                                  "sus_stop", "hausdorff_out_to_in", "hausdorff_in_to_out", "diagonal",
-                                 "cube_origin", "cube_edge")}
+                                 "cube_origin", "cube_edge", "orientation_rank", "mean_conformal_distortion")}
     stats["leaf_of_tet"] = out["leaf_of_tet"]
     return MeshResult(points, tets, out["parametric"], out["boundary"], q, report, stats)
 

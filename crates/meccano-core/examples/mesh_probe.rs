@@ -1,14 +1,15 @@
 //! Runs the meccano stages on one surface and prints where untangling gets stuck:
 //! `cargo run --release --example mesh_probe -- SURFACE.obj [eps_rel] [min_level]`.
 //! One mapping without retries (the sweep log, the boundary faces farthest from the input, the
-//! inverted elements with their kinds of node), or with `PIPELINE=1` the whole `mesh_solid`
+//! inverted elements with their kinds of node), or with `PIPELINE=1` the whole `mesh_surface`
 //! (quality by kind of element, parametric validity). `GRID_ONLY=1` stops after the folded-grid
 //! counts; `FILL_HOLES=1` closes holes first. Options, default as in `MeshOptions`:
 //! SAMPLE_RATIO, MAX_LEVEL, MAX_ANGLE, SUS_EPS, SUS_TOL, SUS_SWEEPS, SUS_STALL, SUS_POWER,
-//! SUS_WAKE, SUS_KAPPA (condition-number objective).
+//! SUS_WAKE, SUS_KAPPA (condition-number objective), LABELLING
+//! (flow | tutte | central: the only labelling tried), ORIENTATIONS (solved), ORIENTATION_RANK.
 use meccano_core::bisection::Polycube;
-use meccano_core::geometry::tet_mesh::boundary_faces;
 use meccano_core::geometry::bbox_diagonal;
+use meccano_core::geometry::tet_mesh::boundary_faces;
 use meccano_core::mesher::adapt::{refine_to_tolerance, AdaptOptions};
 use meccano_core::mesher::approximation::Tolerance;
 use meccano_core::mesher::pipeline::{map_and_untangle, MeshOptions, SlideGuard, StageTimes};
@@ -25,7 +26,25 @@ fn main() {
     let eps_rel: f64 = args.get(2).map_or(2e-7, |a| a.parse().unwrap());
     let min_level: u32 = args.get(3).map_or(9, |a| a.parse().unwrap());
     let t = Instant::now();
-    let map = parameterize(&s.v, &s.f, &Default::default()).unwrap();
+    let mut popts = meccano_core::param::ParamOptions::default();
+    if let Ok(l) = std::env::var("LABELLING") {
+        use meccano_core::param::Labelling;
+        popts.labellings = vec![match l.as_str() {
+            "flow" => Labelling::Flow,
+            "central" => Labelling::Central,
+            _ => Labelling::TutteSphere,
+        }];
+    }
+    if let Ok(r) = std::env::var("ORIENTATION_RANK") {
+        popts.orientation_rank = r.parse().unwrap();
+    }
+    if let Ok(r) = std::env::var("ORIENTATIONS") {
+        popts.orientations_solved = r.parse().unwrap();
+    }
+    let map = parameterize(&s.v, &s.f, &popts).unwrap();
+    for d in map.distortion() {
+        println!("labelling {} patch {:?}: area {:.3} conformal q50 {:.2} mean {:.2} q99 {:.1}", map.stats.labelling, d.face, d.area_fraction, d.conformal.q50, d.conformal.mean, d.conformal.q99);
+    }
     println!("param {:.2}s", t.elapsed().as_secs_f64());
     for n in [16, 32, 64, 128] {
         let (folded, at_edges) = meccano_core::param::distortion::folded_on_grid(&map, &s.v, &s.f, n).unwrap();
@@ -37,16 +56,25 @@ fn main() {
     let opts = options_from_env(eps_rel, min_level);
     if std::env::var("PIPELINE").is_ok() {
         let t = Instant::now();
-        match meccano_core::mesher::pipeline::mesh_solid(&map, &s.v, &s.f, &opts, &mut |_, _, _| {}) {
+        drop(map);
+        match meccano_core::mesher::pipeline::mesh_surface(&s.v, &s.f, &popts, &opts, &mut |_, _, _| {}) {
             Ok(o) => {
                 let (_, pinv) = meccano_core::geometry::quality::mesh_quality(&o.parametric, &o.tets);
                 for (t, _) in pinv.iter().enumerate().filter(|(_, &b)| b).take(5) {
                     let tet = o.tets[t];
-                    println!("  parametric inverted {t}: {:?} boundary {:?} sigma {:e}", tet.map(|v| o.parametric[v as usize]), tet.map(|v| o.boundary[v as usize]), meccano_core::geometry::quality::sigma(&tet.map(|v| o.parametric[v as usize])));
+                    println!(
+                        "  parametric inverted {t}: {:?} boundary {:?} sigma {:e}",
+                        tet.map(|v| o.parametric[v as usize]),
+                        tet.map(|v| o.boundary[v as usize]),
+                        meccano_core::geometry::quality::sigma(&tet.map(|v| o.parametric[v as usize]))
+                    );
                 }
                 // Where are the poor elements? By boundary vertices and whether one is on a cube edge.
                 let (qual, _) = meccano_core::geometry::quality::mesh_quality(&o.points, &o.tets);
-                let on_planes = |v: u32| { let q = o.parametric[v as usize]; (0..3).filter(|&k| (q[k] - o.cube_origin[k]).abs() < 1e-9 * o.cube_edge || (q[k] - o.cube_origin[k] - o.cube_edge).abs() < 1e-9 * o.cube_edge).count() };
+                let on_planes = |v: u32| {
+                    let q = o.parametric[v as usize];
+                    (0..3).filter(|&k| (q[k] - o.cube_origin[k]).abs() < 1e-9 * o.cube_edge || (q[k] - o.cube_origin[k] - o.cube_edge).abs() < 1e-9 * o.cube_edge).count()
+                };
                 let mut table = std::collections::BTreeMap::new();
                 for (t, tet) in o.tets.iter().enumerate() {
                     let nb = tet.iter().filter(|&&v| o.boundary[v as usize]).count();
@@ -54,15 +82,18 @@ fn main() {
                     let e = table.entry((nb, edge)).or_insert((0usize, 0usize, 0.0f64));
                     e.0 += 1;
                     e.2 += qual[t].q1;
-                    if qual[t].q1 < 0.3 { e.1 += 1; }
+                    if qual[t].q1 < 0.3 {
+                        e.1 += 1;
+                    }
                 }
                 for ((nb, edge), (all, bad, sum)) in &table {
                     println!("  {nb} boundary vertices, max cube planes {edge}: {all} tets, {bad} below 0.3, mean q1 {:.3}", sum / *all as f64);
                 }
                 println!(
-                "pipeline: {} tets, inverted {}, min q1 {:.4}, mean q1 {:.4}, <0.3 {:.2}%, retries {}, sweeps {}, hausdorff {:?} / {:.1}, {:.1} s (sus {:.1} s), parametric inverted {}",
-                o.tets.len(), o.report.quality.inverted, o.report.quality.q1.min, o.report.quality.q1.mean, 100.0 * o.report.quality.q1.below[2].1 as f64 / o.tets.len() as f64, o.untangle_retries, o.sus_sweeps, o.hausdorff, o.diagonal, t.elapsed().as_secs_f64(), o.times.sus, pinv.iter().filter(|&&b| b).count()
-            )},
+                "pipeline: {} tets, inverted {}, min q1 {:.4}, mean q1 {:.4}, <0.3 {:.2}%, retries {}, sweeps {}, hausdorff {:?} / {:.1}, {:.1} s (sus {:.1} s), parametric inverted {}, orientation rank {} (distortion {:.3})",
+                o.tets.len(), o.report.quality.inverted, o.report.quality.q1.min, o.report.quality.q1.mean, 100.0 * o.report.quality.q1.below[2].1 as f64 / o.tets.len() as f64, o.untangle_retries, o.sus_sweeps, o.hausdorff, o.diagonal, t.elapsed().as_secs_f64(), o.times.sus, pinv.iter().filter(|&&b| b).count(), o.orientation_rank, o.mean_conformal_distortion
+            )
+            }
             Err(e) => println!("pipeline failed: {e} ({:.1} s)", t.elapsed().as_secs_f64()),
         }
         return;
@@ -70,16 +101,28 @@ fn main() {
     let diag = bbox_diagonal(&s.v);
     let eps = opts.tolerance.absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
-    let adapt = AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_feature_level: opts.max_feature_level, max_normal_angle: opts.max_normal_angle, max_sample_ratio: opts.max_sample_ratio };
+    let adapt = AdaptOptions {
+        eps,
+        min_level: opts.min_level,
+        max_level: opts.max_level,
+        max_feature_level: opts.max_feature_level,
+        max_normal_angle: opts.max_normal_angle,
+        max_sample_ratio: opts.max_sample_ratio,
+    };
     refine_to_tolerance(&mut forest, &map, &adapt, &mut |_, _| {}).unwrap();
     let t = Instant::now();
     let attempt = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
     let (unit, tets, boundary, out) = (attempt.unit, attempt.tets, attempt.boundary, attempt.outcome);
     let n = unit.len();
     println!("tets {} nodes {} boundary {}", tets.len(), n, boundary.iter().filter(|&&b| b).count());
+    triangle_quality_by_face(&map, &forest, &unit, &tets, &out.points);
+
     println!("mapping and sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
     for r in out.log.iter() {
-        println!("  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} visited {} moved {} {:.3} s", r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.visited_nodes, r.moved_nodes, r.seconds);
+        println!(
+            "  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} visited {} moved {} {:.3} s",
+            r.sweep, r.delta, r.inverted, r.min_q1, r.mean_q1, r.visited_nodes, r.moved_nodes, r.seconds
+        );
     }
     {
         let bf0 = boundary_faces(&tets);
@@ -87,11 +130,20 @@ fn main() {
         println!("hausdorff after SUS {:?} (diag {diag})", meccano_core::geometry::distance::sampled_hausdorff(&bv, &bf, &s.v, &s.f));
         // The boundary faces farthest from the input surface (centroid and edge midpoints).
         let index = meccano_core::geometry::distance::TriangleIndex::new(&s.v, &s.f);
-        let mut far: Vec<(f64, usize)> = bf0.iter().enumerate().map(|(i, f)| {
-            let p = f.map(|v| out.points[v as usize]);
-            let probes = [[0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0), [0, 1, 2].map(|k| (p[0][k] + p[1][k]) / 2.0), [0, 1, 2].map(|k| (p[1][k] + p[2][k]) / 2.0), [0, 1, 2].map(|k| (p[2][k] + p[0][k]) / 2.0)];
-            (index.distances(&probes).into_iter().fold(0.0, f64::max), i)
-        }).collect();
+        let mut far: Vec<(f64, usize)> = bf0
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let p = f.map(|v| out.points[v as usize]);
+                let probes = [
+                    [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0),
+                    [0, 1, 2].map(|k| (p[0][k] + p[1][k]) / 2.0),
+                    [0, 1, 2].map(|k| (p[1][k] + p[2][k]) / 2.0),
+                    [0, 1, 2].map(|k| (p[2][k] + p[0][k]) / 2.0),
+                ];
+                (index.distances(&probes).into_iter().fold(0.0, f64::max), i)
+            })
+            .collect();
         far.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
         for &(d, i) in far.iter().take(6) {
             let f = bf0[i];
@@ -134,12 +186,39 @@ fn main() {
     let cube_kind = |q: [f64; 3]| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count();
     let (qual, inv) = meccano_core::geometry::quality::mesh_quality(&out.points, &tets);
     let _ = qual;
+    let input_index = meccano_core::geometry::distance::TriangleIndex::new(&s.v, &s.f);
     for (t, tet) in tets.iter().enumerate().filter(|(t, _)| inv[*t]) {
         let kinds: Vec<usize> = tet.iter().map(|&v| if boundary[v as usize] { cube_kind(unit[v as usize]) } else { 0 }).collect();
         let vol = meccano_core::geometry::quality::sigma(&tet.map(|v| out.points[v as usize]));
         let uvol = meccano_core::geometry::quality::sigma(&tet.map(|v| unit[v as usize]));
         let sp: Vec<String> = tet.iter().map(|&v| if boundary[v as usize] { format!("{:.0}", spread(v as usize)) } else { "-".into() }).collect();
-        println!("  inverted tet {t}: kinds {kinds:?} sigma {vol:.3e} unit sigma {uvol:.3e} spreads {sp:?} at {:?} unit {:?}", out.points[tet[0] as usize].map(|c| (c * 1000.0).round() / 1000.0), unit[tet[0] as usize]);
+        println!(
+            "  inverted tet {t}: kinds {kinds:?} sigma {vol:.3e} unit sigma {uvol:.3e} spreads {sp:?} at {:?} unit {:?}",
+            out.points[tet[0] as usize].map(|c| (c * 1000.0).round() / 1000.0),
+            unit[tet[0] as usize]
+        );
+        // Its boundary face against the input surface, and its inner vertex inside or outside.
+        let side = |p: [f64; 3]| {
+            let c = input_index.closest(p).unwrap();
+            let tri = s.f[c.triangle as usize].map(|v| s.v[v as usize]);
+            let n = meccano_core::geometry::cross(meccano_core::geometry::sub(tri[1], tri[0]), meccano_core::geometry::sub(tri[2], tri[0]));
+            (n, meccano_core::geometry::dot(meccano_core::geometry::sub(p, c.point), n).signum() * c.distance)
+        };
+        for k in 0..4 {
+            let face = [tet[(k + 1) % 4], tet[(k + 2) % 4], tet[(k + 3) % 4]];
+            if face.iter().all(|&v| boundary[v as usize]) {
+                let p = face.map(|v| out.points[v as usize]);
+                let c = [0, 1, 2].map(|i| (p[0][i] + p[1][i] + p[2][i]) / 3.0);
+                let fnrm = meccano_core::geometry::cross(meccano_core::geometry::sub(p[1], p[0]), meccano_core::geometry::sub(p[2], p[0]));
+                let (n, _) = side(c);
+                let cosang = meccano_core::geometry::dot(fnrm, n) / meccano_core::geometry::norm(fnrm) / meccano_core::geometry::norm(n);
+                let e = |a: usize, b: usize| meccano_core::geometry::norm(meccano_core::geometry::sub(p[a], p[b]));
+                println!("    face {face:?}: angle to the input surface {:.0} deg, edges {:.2} {:.2} {:.2}", cosang.clamp(-1.0, 1.0).acos().to_degrees(), e(0, 1), e(1, 2), e(2, 0));
+            } else if !boundary[tet[k] as usize] {
+                let (_, d) = side(out.points[tet[k] as usize]);
+                println!("    inner vertex {}: signed distance to the input {d:.3} (negative: inside)", tet[k]);
+            }
+        }
     }
 }
 
@@ -178,4 +257,40 @@ fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
         o.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;
     }
     o
+}
+
+/// Mean shape (2-D mean ratio) of the boundary triangles per cube face, as Pi maps the Kuhn
+/// nodes (before SUS) and after SUS's slides: how much of the boundary's poor shape the map
+/// makes and how much the slides undo.
+fn triangle_quality_by_face(map: &dyn meccano_core::mesher::boundary_map::BoundaryMap, forest: &meccano_core::bisection::Forest, unit: &[[f64; 3]], tets: &[[u32; 4]], after: &[[f64; 3]]) {
+    use meccano_core::geometry::{cross, dot, norm, sub};
+    let shape = |p: [[f64; 3]; 3]| {
+        let a = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        let l2: f64 = (0..3)
+            .map(|i| {
+                let d = sub(p[(i + 1) % 3], p[i]);
+                dot(d, d)
+            })
+            .sum();
+        4.0 * 3f64.sqrt() * a / l2
+    };
+    let face_of = |f: [[f64; 3]; 3]| (0..6).find(|&k| f.iter().all(|q| q[k % 3] == (k / 3) as f64)).unwrap_or(6);
+    let leaves = forest.leaf_mesh();
+    let before: Vec<[[f64; 3]; 3]> = boundary_faces(&leaves.tets).iter().map(|f| f.map(|v| leaves.points[v as usize])).collect();
+    let flat: Vec<[f64; 3]> = before.iter().flatten().copied().collect();
+    let mapped = map.map_points(&flat).unwrap();
+    let mut stats = [[0.0f64; 4]; 7];
+    for (i, f) in before.iter().enumerate() {
+        let k = face_of(*f);
+        stats[k][0] += 1.0;
+        stats[k][1] += shape([mapped[3 * i], mapped[3 * i + 1], mapped[3 * i + 2]]);
+    }
+    for f in boundary_faces(tets) {
+        let k = face_of(f.map(|v| unit[v as usize]));
+        stats[k][2] += 1.0;
+        stats[k][3] += shape(f.map(|v| after[v as usize]));
+    }
+    for (k, s) in stats.iter().enumerate().filter(|(_, s)| s[0] + s[2] > 0.0) {
+        println!("  cube face {k}: {} triangles, mean shape mapped {:.3}, after SUS {:.3}", s[0], s[1] / s[0].max(1.0), s[3] / s[2].max(1.0));
+    }
 }

@@ -2,8 +2,7 @@
 
 use crate::convert::{core_err, flat, indices, points};
 use meccano_core::mesher::approximation::Tolerance;
-use meccano_core::param::parameterize;
-use meccano_core::mesher::pipeline::{mesh_solid, MeshOptions, DEFAULT_EPS_REL};
+use meccano_core::mesher::pipeline::{self, MeshOptions, DEFAULT_EPS_REL};
 use meccano_core::sus::StopReason;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -45,8 +44,7 @@ fn mesh_surface<'py>(
     }
     let out = py
         .detach(|| {
-            let map = parameterize(&v, &f, &Default::default())?;
-            mesh_solid(&map, &v, &f, &opts, &mut |stage, done, total| {
+            pipeline::mesh_surface(&v, &f, &Default::default(), &opts, &mut |stage, done, total| {
                 if let Some(cb) = &progress {
                     Python::attach(|py| {
                         // A failing progress callback must not abort the meshing.
@@ -71,6 +69,8 @@ fn mesh_surface<'py>(
     d.set_item("forest_leaves", out.forest_leaves)?;
     d.set_item("chord_splits", out.chord_splits)?;
     d.set_item("untangle_retries", out.untangle_retries)?;
+    d.set_item("orientation_rank", out.orientation_rank)?;
+    d.set_item("mean_conformal_distortion", out.mean_conformal_distortion)?;
     d.set_item("refine_rounds", out.adapt.rounds)?;
     d.set_item("faces_tested", out.adapt.faces_tested)?;
     d.set_item("max_distance", out.adapt.max_distance)?;
@@ -91,7 +91,9 @@ fn mesh_surface<'py>(
     d.set_item("diagonal", out.diagonal)?;
     let tm = PyDict::new(py);
     let st = &out.times;
-    for (k, x) in [("refine", st.refine), ("chords", st.chords), ("map_boundary", st.map_boundary), ("relocate", st.relocate), ("sus", st.sus), ("report", st.report), ("total", st.total)] {
+    for (k, x) in
+        [("param", st.param), ("refine", st.refine), ("chords", st.chords), ("map_boundary", st.map_boundary), ("relocate", st.relocate), ("sus", st.sus), ("report", st.report), ("total", st.total)]
+    {
         tm.set_item(k, x)?;
     }
     d.set_item("times", tm)?;

@@ -38,6 +38,9 @@ pub struct MeshOptions {
     /// How often the leaves of elements SUS leaves inverted are refined and the mesh mapped
     /// again before giving up.
     pub untangle_retries: usize,
+    /// Cube orientations tried by [`mesh_surface`], least distorted first, when a map leaves
+    /// elements SUS cannot untangle (the folds sit where the cube's edges and corners land).
+    pub map_attempts: usize,
     pub sus: SusOptions,
 }
 
@@ -49,7 +52,17 @@ impl Default for MeshOptions {
         // Graded meccano meshes need more sweeps than a smoothing pass: the last inverted
         // elements, pinned by folded boundary faces, go only once boundary nodes slide.
         let sus = SusOptions { max_sweeps: 300, stall_sweeps: 40, ..SusOptions::default() };
-        MeshOptions { tolerance: Tolerance::Relative(DEFAULT_EPS_REL), min_level: 9, max_level: 30, max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE, max_sample_ratio: DEFAULT_MAX_SAMPLE_RATIO, max_feature_level: 60, untangle_retries: 3, sus }
+        MeshOptions {
+            tolerance: Tolerance::Relative(DEFAULT_EPS_REL),
+            min_level: 9,
+            max_level: 30,
+            max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE,
+            max_sample_ratio: DEFAULT_MAX_SAMPLE_RATIO,
+            max_feature_level: 60,
+            untangle_retries: 3,
+            map_attempts: 3,
+            sus,
+        }
     }
 }
 
@@ -63,6 +76,8 @@ pub const DEFAULT_MAX_SAMPLE_RATIO: f64 = 1.0;
 /// Wall-clock seconds of each stage.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StageTimes {
+    /// Pi (every cube orientation solved, over every map tried); 0 from [`mesh_solid`].
+    pub param: f64,
     pub refine: f64,
     pub chords: f64,
     pub map_boundary: f64,
@@ -102,7 +117,50 @@ pub struct MeshOutput {
     /// Lower corner and edge of the user's cube (the frame of `parametric`).
     pub cube_origin: Point3,
     pub cube_edge: f64,
+    /// From [`mesh_surface`]: the rank of the cube orientation used (0: the least distorted
+    /// map) and its mean conformal distortion; 0 and NaN from [`mesh_solid`].
+    pub orientation_rank: usize,
+    pub mean_conformal_distortion: f64,
     pub times: StageTimes,
+}
+
+/// The meccano method from a surface: Pi ([`crate::param::parameterize`]), then
+/// [`mesh_solid`]. When the mesh cannot be untangled, the map of the next least distorted
+/// cube orientation is tried, up to `opts.map_attempts` maps (nefertiti at eps_rel 2.5e-9:
+/// the least distorted map left 33 of 173,866 elements inverted, the next gave a valid mesh
+/// of mean q1 0.73). The error of the last map is returned if none works.
+///
+/// Inputs: V #V by 3, F #F by 3 (a checked closed genus-0 surface), the parameterization's
+/// and the mesher's options, the progress callback of [`mesh_solid`].
+pub fn mesh_surface(v: &[Point3], f: &[[u32; 3]], param: &crate::param::ParamOptions, opts: &MeshOptions, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<MeshOutput> {
+    let t_all = Instant::now();
+    let mut param_seconds = 0.0;
+    let mut rank = param.orientation_rank;
+    let mut tried = 0;
+    loop {
+        let t = Instant::now();
+        let map = crate::param::parameterize(v, f, &crate::param::ParamOptions { orientation_rank: rank, ..param.clone() })?;
+        param_seconds += t.elapsed().as_secs_f64();
+        progress("param", rank + 1, map.stats.orientations_valid);
+        tried += 1;
+        match mesh_solid(&map, v, f, opts, progress) {
+            Ok(mut out) => {
+                out.orientation_rank = rank;
+                out.mean_conformal_distortion = map.stats.mean_conformal_distortion;
+                out.times.param = param_seconds;
+                out.times.total = t_all.elapsed().as_secs_f64();
+                return Ok(out);
+            }
+            Err(MeccanoError::UntanglingFailed { inverted, tets, why }) => {
+                if tried >= opts.map_attempts.max(1) || rank + 1 >= map.stats.orientations_valid {
+                    let why = format!("{why}, with the {tried} least distorted cube orientation{}", if tried == 1 { "" } else { "s" });
+                    return Err(MeccanoError::UntanglingFailed { inverted, tets, why });
+                }
+                rank += 1;
+            }
+            Err(e) => return Err(e),
+        }
+    }
 }
 
 /// Meshes the solid bounded by a surface.
@@ -123,7 +181,19 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let t = Instant::now();
     let cube = Polycube::new(&[[0, 0, 0]])?;
     let mut forest = cube.forest();
-    let adapt = refine_to_tolerance(&mut forest, map, &AdaptOptions { eps, min_level: opts.min_level, max_level: opts.max_level, max_normal_angle: opts.max_normal_angle, max_sample_ratio: opts.max_sample_ratio, max_feature_level: opts.max_feature_level }, &mut |r, n| progress("refine", r, n))?;
+    let adapt = refine_to_tolerance(
+        &mut forest,
+        map,
+        &AdaptOptions {
+            eps,
+            min_level: opts.min_level,
+            max_level: opts.max_level,
+            max_normal_angle: opts.max_normal_angle,
+            max_sample_ratio: opts.max_sample_ratio,
+            max_feature_level: opts.max_feature_level,
+        },
+        &mut |r, n| progress("refine", r, n),
+    )?;
     times.refine = t.elapsed().as_secs_f64();
     let mut retries = 0;
     let mut best_left: Option<usize> = None;
@@ -198,7 +268,14 @@ pub struct Attempt {
 /// Maps the forest's current leaf mesh onto the solid and untangles it once (no retry, no
 /// parametric repair): the stage [`mesh_solid`] repeats, public so diagnostics can inspect a
 /// failed attempt. Stage times are added to `times`.
-pub fn map_and_untangle(map: &dyn BoundaryMap, forest: &crate::bisection::Forest, opts: &MeshOptions, guard: SlideGuard, times: &mut StageTimes, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Attempt> {
+pub fn map_and_untangle(
+    map: &dyn BoundaryMap,
+    forest: &crate::bisection::Forest,
+    opts: &MeshOptions,
+    guard: SlideGuard,
+    times: &mut StageTimes,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Attempt> {
     let to_user = |q: Point3| map.unit_to_user(q);
     let leaves = forest.leaf_mesh();
     let forest_leaves = leaves.tets.len();
@@ -292,6 +369,8 @@ fn finish(
         diagonal,
         cube_origin: origin,
         cube_edge: edge,
+        orientation_rank: 0,
+        mean_conformal_distortion: f64::NAN,
         times,
     })
 }
