@@ -43,7 +43,7 @@ fn main() {
     }
     let map = parameterize(&s.v, &s.f, &popts).unwrap();
     for d in map.distortion() {
-        println!("labelling {} patch {:?}: area {:.3} conformal q50 {:.2} mean {:.2} q99 {:.1}", map.stats.labelling, d.face, d.area_fraction, d.conformal.q50, d.conformal.mean, d.conformal.q99);
+        println!("labelling {} patch {:?}: area {:.3} conformal q50 {:.2} mean {:.2} q99 {:.1}; area ratio min {:.1e} q01 {:.1e} q50 {:.2}", map.stats.labelling, d.face, d.area_fraction, d.conformal.q50, d.conformal.mean, d.conformal.q99, d.area_ratio.min, d.area_ratio.q01, d.area_ratio.q50);
     }
     println!("param {:.2}s", t.elapsed().as_secs_f64());
     for n in [16, 32, 64, 128] {
