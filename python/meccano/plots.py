@@ -150,6 +150,12 @@ def boundary_view(path, points, faces, title: str = "", elev: float = 20.0, azim
     ax.set_zlim(c[2] - r, c[2] + r)
     ax.view_init(elev, azim)
     ax.set_axis_off()
+    # The default 3-D box leaves the solid in the middle third of the picture.
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.94)
+    try:
+        ax.set_box_aspect((1, 1, 1), zoom=1.3)
+    except TypeError:  # matplotlib < 3.6 has no zoom
+        pass
     if title:
         ax.set_title(title)
     return _save(fig, path)
