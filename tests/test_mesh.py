@@ -239,3 +239,16 @@ def test_feature_ratio_resolves_the_bunnys_squeezed_ears():
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(meccano.MeccanoError, match="feature ratio"):
             meccano.mesh(s.vertices, s.faces, feature_ratio=bad)
+
+
+def test_nefertiti_at_the_papers_middle_size_is_valid():
+    # Table 1's 470k size. With one delta for every node SUS left 28 of 474k elements inverted
+    # at the ears on every map tried; each node's own delta untangles it (docs/dev/mesher.md).
+    s = meccano.read_surface(DATA / "nefertiti.obj", self_intersections=False)
+    res = meccano.mesh(s.vertices, s.faces, eps_rel=4.5e-10)
+    rep = res.report
+    assert rep["inverted"] == 0 and rep["tets"] > 400_000
+    assert (signed_volumes(res.points, res.tets) > 0).all()
+    assert rep["q1"]["mean"] > 0.72 and rep["q1"]["min"] > 0.03
+    o, edge = np.array(res.stats["cube_origin"]), res.stats["cube_edge"]
+    assert (signed_volumes((res.parametric - o) / edge, res.tets) > 0).all()

@@ -7,9 +7,10 @@
 //!     is checked to keep its tetrahedra exactly positive and their quality above the mesh's
 //!     minimum at the start of the sweep, so a valid mesh stays valid and its minimum quality
 //!     never drops;
-//!   - otherwise delta^2 = eps (eps - sigma_min), with each node's sigma measured in units of
-//!     its own element size (the mean |sigma| of its tetrahedra), so eps means the same at
-//!     every scale and on graded meshes (see `SweepState`).
+//!   - otherwise each node takes its own delta from its own tetrahedra, delta^2 = eps (eps -
+//!     sigma_min) with sigma in units of the node's element size (the mean |sigma| of its
+//!     tetrahedra), so eps means the same at every scale and on graded meshes, and nodes whose
+//!     tetrahedra are all valid keep the plain barrier (see `SweepState`).
 //!
 //! Taking delta = 0 as soon as the mesh is valid (rather than only once sigma_min >= eps) keeps
 //! the barrier on valid graded meshes, whose smallest elements are far below eps * mean sigma.
@@ -84,7 +85,8 @@ impl Default for SusOptions {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepRecord {
     pub sweep: usize,
-    /// delta used in this sweep, in units of each node's element size (0 for sweep 0 and valid sweeps).
+    /// The largest node delta of this sweep, in units of that node's element size (0 for sweep 0
+    /// and valid sweeps).
     pub delta: f64,
     /// Inverted elements after the sweep (exact predicate, whole mesh).
     pub inverted: usize,
@@ -262,7 +264,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                     if !(h > 0.0) {
                         return None;
                     }
-                    let delta = state.delta * state.node_scale.get(v as usize).copied().unwrap_or(0.0);
+                    let delta = state.node_delta.get(v as usize).copied().unwrap_or(0.0);
                     let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor: state.floor };
                     if let (Some(u), Some(chart)) = (param[v as usize], chart) {
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
@@ -388,16 +390,24 @@ fn near_inverted_elements(n: usize, tets: &[[u32; 4]], inverted: &[bool], submes
 
 /// delta for the coming sweep and, when it is 0, the quality floor every move must respect.
 ///
-/// delta is taken per node, in units of the node's own element size (the mean |sigma| of its
-/// tetrahedra): one global delta is far larger than the sigma of the smallest elements of a
-/// graded mesh, and the barrier then no longer tells their inverted elements from valid ones
-/// (measured: a meccano mesh whose sigma spans five decades kept its small inverted elements).
-/// On a uniform mesh this is the global rule.
+/// delta is taken per node, from the node's own submesh and in units of its own element size
+/// (the mean |sigma| of its tetrahedra): delta_v^2 = eps (eps - m_v) s_v^2, m_v the smallest
+/// sigma around v over s_v, and 0 where m_v >= eps. Two measured reasons:
+/// - one global delta is far larger than the sigma of the smallest elements of a graded mesh,
+///   and the barrier then no longer tells their inverted elements from valid ones (a meccano
+///   mesh whose sigma spans five decades kept its small inverted elements): hence the units;
+/// - one delta relative to each node's size, set by the worst fold anywhere (0.09-0.2 on
+///   nefertiti at 474k elements), softens the barrier around every other node too, and moves
+///   there undid the untangling near the folds: 28 elements stayed inverted; with each node's
+///   own delta (nodes whose tetrahedra are all valid keep the plain barrier) none did, and the
+///   630k mesh untangled as well.
+/// On a uniform mesh with a single fold this is the global rule.
 struct SweepState {
-    /// delta in units of the local scale (0: the mesh is valid around every moving node).
+    /// The largest node delta, in units of the local scale (0: the mesh is valid around every
+    /// moving node; the sweep log reports it).
     delta: f64,
-    /// #P per node: the mean |sigma| of its tetrahedra (empty when delta = 0).
-    node_scale: Vec<f64>,
+    /// #P per node: its delta in the units of sigma (empty when `delta` = 0).
+    node_delta: Vec<f64>,
     floor: Option<f64>,
 }
 
@@ -407,31 +417,34 @@ fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &
     let tangled = (0..tets.len()).any(|t| has_moving[t] && inv[t]);
     let floor = || (0..tets.len()).filter(|&t| has_moving[t]).map(|t| metric_quality(opts.metric, &q[t])).fold(f64::INFINITY, f64::min);
     if !tangled {
-        return SweepState { delta: 0.0, node_scale: Vec::new(), floor: Some(floor()) };
+        return SweepState { delta: 0.0, node_delta: Vec::new(), floor: Some(floor()) };
     }
     let sigmas: Vec<f64> = tets.par_iter().map(|t| sigma(&t.map(|i| pts[i as usize]))).collect();
-    let mut node_scale = vec![0.0; pts.len()];
+    let eps = opts.epsilon;
+    // (delta relative to the node's scale, delta in sigma's units) per moving node.
     let local: Vec<(f64, f64)> = moving
         .par_iter()
         .map(|&v| {
             let ts = submesh.tets(v);
             let scale = ts.iter().map(|&t| sigmas[t as usize].abs()).sum::<f64>() / ts.len().max(1) as f64;
             let min = ts.iter().map(|&t| sigmas[t as usize]).fold(f64::INFINITY, f64::min);
-            (scale, min)
+            if !(scale > 0.0) {
+                return (0.0, 0.0);
+            }
+            let m = min / scale;
+            let rel = if m < eps { (eps * (eps - m)).sqrt() } else { 0.0 };
+            (rel, rel * scale)
         })
         .collect();
-    let mut sigma_min = f64::INFINITY;
-    for (&v, &(scale, min)) in moving.iter().zip(&local) {
-        node_scale[v as usize] = scale;
-        if scale > 0.0 {
-            sigma_min = sigma_min.min(min / scale);
-        }
+    let mut node_delta = vec![0.0; pts.len()];
+    let mut delta: f64 = 0.0;
+    for (&v, &(rel, abs)) in moving.iter().zip(&local) {
+        node_delta[v as usize] = abs;
+        delta = delta.max(rel);
     }
-    let eps = opts.epsilon;
-    let delta = if sigma_min < eps { (eps * (eps - sigma_min)).sqrt() } else { 0.0 };
-    // sigma_min >= eps with an exactly inverted element cannot happen (sigma's relative error is
-    // far below eps), but keep the barrier's safeguards if it ever does.
-    SweepState { delta, node_scale, floor: (delta == 0.0).then(floor) }
+    // delta = 0 with an exactly inverted element cannot happen (sigma's relative error is far
+    // below eps), but keep the barrier's safeguards if it ever does.
+    SweepState { delta, node_delta, floor: (delta == 0.0).then(floor) }
 }
 
 /// Recomputes the quality and inverted flag of the tetrahedra around the moved nodes only (the
@@ -578,5 +591,49 @@ impl LocalProblem<2> for SlidingNode<'_> {
             Some(j) => norm(std::array::from_fn(|i| j[0][i] * d[0] + j[1][i] * d[1])),
             None => f64::INFINITY,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::quality::mesh_quality;
+    use crate::sus::tests::kuhn_cube;
+
+    /// Each node takes delta from its own tetrahedra: the nodes of an inverted element get one,
+    /// nodes whose elements are all well shaped keep the plain barrier (delta 0).
+    #[test]
+    fn delta_is_local_to_each_nodes_submesh() {
+        let (mut pts, tets) = kuhn_cube(4);
+        let submesh = Submeshes::new(pts.len(), &tets).unwrap();
+        let inner = |p: &Point3| p.iter().all(|c| c.abs() < 1.0 - 1e-12);
+        let moving: Vec<u32> = (0..pts.len() as u32).filter(|&v| inner(&pts[v as usize])).collect();
+        // Push one inner node through the opposite face of one of its tetrahedra.
+        let v = moving[0] as usize;
+        pts[v] = [pts[v][0] + 0.7, pts[v][1] + 0.6, pts[v][2] + 0.5];
+        let (q, inv) = mesh_quality(&pts, &tets);
+        assert!(inv.iter().any(|&b| b));
+        let mut has_moving = vec![false; tets.len()];
+        moving.iter().for_each(|&w| submesh.tets(w).iter().for_each(|&t| has_moving[t as usize] = true));
+        let state = sweep_state(&pts, &tets, &submesh, &moving, &has_moving, &q, &inv, &SusOptions::default());
+        assert!(state.delta > 0.0 && state.floor.is_none());
+        let eps = SusOptions::default().epsilon;
+        let (mut near, mut far) = (0, 0);
+        for &w in &moving {
+            let ts = submesh.tets(w);
+            let touches_inverted = ts.iter().any(|&t| inv[t as usize]);
+            let scale = ts.iter().map(|&t| sigma(&tets[t as usize].map(|i| pts[i as usize])).abs()).sum::<f64>() / ts.len() as f64;
+            let well_shaped = ts.iter().all(|&t| sigma(&tets[t as usize].map(|i| pts[i as usize])) >= eps * scale);
+            let d = state.node_delta[w as usize];
+            if touches_inverted {
+                assert!(d > 0.0, "node {w} touches an inverted element but has delta 0");
+                near += 1;
+            } else if well_shaped {
+                assert_eq!(d, 0.0, "node {w}, away from the fold, got delta {d}");
+                far += 1;
+            }
+            assert!(d / scale <= state.delta + 1e-15);
+        }
+        assert!(near > 0 && far > 0, "{near} near, {far} far");
     }
 }
