@@ -35,8 +35,11 @@ use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::time::Instant;
 
-/// Below one inverted element in this many, tangled sweeps visit only the nodes near them.
-const FEW_INVERTED: usize = 200;
+/// Below one inverted element in this many, tangled sweeps visit only the nodes near them. 1 in
+/// 200 kept nefertiti at 474k elements (3 % inverted after the mapping) sweeping the whole mesh
+/// for 16 sweeps; 1 in 20 goes local at once: SUS 29.0 s -> 18.1 s, mean q1 0.748 -> 0.751, and
+/// the same or better on the other test surfaces.
+const FEW_INVERTED: usize = 20;
 
 /// Rings of nodes around the inverted elements whose sliding nodes move in the rescue phase
 /// (the sweeps around few inverted elements visit one ring more). One ring left nefertiti at
