@@ -72,7 +72,7 @@ pub fn tet_quality_of_valid(p: &[Point3; 4]) -> TetQuality {
     let c1 = cross(s[2], s[0]);
     let c2 = cross(s[0], s[1]);
     let cof2 = dot(c0, c0) + dot(c1, c1) + dot(c2, c2);
-    let q1 = 3.0 * sig.cbrt().powi(2) / fro2;
+    let q1 = 3.0 * super::cbrt(sig).powi(2) / fro2;
     let q2 = 3.0 * sig / (fro2 * cof2).sqrt();
 
     let mut n = [[0.0; 3]; 4];

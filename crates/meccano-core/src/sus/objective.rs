@@ -107,7 +107,7 @@ pub fn tet_distortion(metric: Metric, p: &[Point3; 4], delta: f64) -> Option<Loc
         Metric::MeanRatio => {
             let mut dda = [[0.0; 3]; 3];
             (0..3).for_each(|i| dda[i][i] = 2.0 * g2);
-            let c = h.cbrt();
+            let c = crate::geometry::cbrt(h);
             let u = 1.0 / (c * c);
             let u1 = -2.0 / 3.0 * u / h * h1;
             let u2 = 10.0 / 9.0 * u / (h * h) * h1 * h1 - 2.0 / 3.0 * u / h * h2;
@@ -185,7 +185,7 @@ pub fn tet_distortion_value(metric: Metric, p: &[Point3; 4], delta: f64) -> Opti
     let fro2 = dot(s[0], s[0]) + dot(s[1], s[1]) + dot(s[2], s[2]);
     let v = match metric {
         Metric::MeanRatio => {
-            let c = h.cbrt();
+            let c = crate::geometry::cbrt(h);
             fro2 / (3.0 * c * c)
         }
         Metric::ConditionNumber => {
