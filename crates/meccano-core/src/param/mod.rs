@@ -150,7 +150,7 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // Labellings in order until one gives a valid decomposition (each tries 65 orientations).
     // Of its valid orientations the first `orientations_solved` are solved and the one whose
     // map is least distorted is kept: the patch layout decides the mesh's quality (nefertiti,
-    // default tolerance: mean conformal distortion 2.96 -> mean q1 0.607, 1.28 -> 0.751).
+    // default tolerance: area-weighted distortion 1.62 -> mean q1 0.607, 1.34 -> 0.751).
     let t1 = Instant::now();
     let mut errors = Vec::new();
     let mut solved_maps: Vec<(f64, patches::Decomposition, Solved)> = Vec::new();
