@@ -69,19 +69,9 @@ impl Default for PatchOptions {
 }
 
 /// Labels (#F) of V (#V), F (#F by 3) from the sphere image `sphere` (#V unit vectors),
-/// validated, with dividing edges split: the first valid orientation, from the most balanced
-/// down. Fails with a typed error if none yields a valid decomposition.
-pub fn decompose(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions) -> Result<Decomposition> {
-    let mut first = None;
-    for_each_decomposition(v, f, he, sphere, opts, &mut |d| {
-        first = Some(d);
-        ControlFlow::Break(())
-    })?;
-    Ok(first.expect("for_each_decomposition succeeds only after a visit"))
-}
-
-/// Hands every valid decomposition, in the order of [`decompose`], to `visit` until it breaks.
-/// Returns how many were visited; fails with a typed error if none was valid.
+/// validated, with dividing edges split: hands every valid decomposition, from the most
+/// balanced orientation down, to `visit` until it breaks. Returns how many were visited; fails
+/// with a typed error if none was valid.
 pub fn for_each_decomposition(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, visit: &mut dyn FnMut(Decomposition) -> ControlFlow<()>) -> Result<usize> {
     let area: Vec<f64> = f.iter().map(|t| tri_area(v, t)).collect();
     let centers: Vec<Point3> = f
