@@ -235,8 +235,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
             });
         }
         let t = Instant::now();
-        let (_, inverted) = crate::geometry::quality::mesh_quality(&attempt.outcome.points, &attempt.tets);
-        let mut stuck: Vec<u32> = inverted.iter().enumerate().filter(|(_, &b)| b).map(|(t, _)| attempt.leaf_of_tet[t]).collect();
+        let mut stuck: Vec<u32> = attempt.outcome.inverted.iter().enumerate().filter(|(_, &b)| b).map(|(t, _)| attempt.leaf_of_tet[t]).collect();
         stuck.sort_unstable();
         stuck.dedup();
         stuck.retain(|&e| forest.is_leaf(e) && forest.level(e) + 3 <= opts.max_level);

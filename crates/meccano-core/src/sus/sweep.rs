@@ -124,6 +124,9 @@ pub struct SusOutcome {
     pub points: Vec<Point3>,
     /// Final parameter of each sliding node (empty with a fixed boundary).
     pub parameters: Vec<(u32, [f64; 2])>,
+    /// #T: whether each tetrahedron is inverted at the end (exact predicate; what the last
+    /// record counts), so a caller refining around them need not measure the mesh again.
+    pub inverted: Vec<bool>,
     pub log: Vec<SweepRecord>,
     pub stop: StopReason,
 }
@@ -221,7 +224,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     let (mut quality, mut inverted) = mesh_quality(&pts, tets);
     let mut log = vec![record(0, 0.0, &quality, &inverted, 0, 0, 0.0, 0.0)];
     if moving.is_empty() {
-        return Ok(SusOutcome { points: pts, parameters: Vec::new(), log, stop: StopReason::NothingToMove });
+        return Ok(SusOutcome { points: pts, parameters: Vec::new(), inverted, log, stop: StopReason::NothingToMove });
     }
     let mut best_inverted = log[0].inverted;
     let mut since_best = 0;
@@ -341,7 +344,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         }
     }
     let parameters = (0..n).filter_map(|v| param[v].map(|u| (v as u32, u))).collect();
-    Ok(SusOutcome { points: pts, parameters, log, stop })
+    Ok(SusOutcome { points: pts, parameters, inverted, log, stop })
 }
 
 impl SweepRecord {

@@ -282,6 +282,8 @@ fn unrepairable_elements_end_in_a_reported_stall() {
     assert_eq!(out.stop, StopReason::Stalled);
     assert!(!out.valid());
     assert_eq!(inverted(&out.points, &tets), stuck, "only the unrepairable elements stay inverted");
+    // The outcome's flags are the exact ones of the final mesh.
+    assert_eq!(out.inverted, mesh_quality(&out.points, &tets).1);
 }
 
 #[test]
