@@ -10,7 +10,7 @@
 use meccano_core::bisection::Polycube;
 use meccano_core::geometry::bbox_diagonal;
 use meccano_core::geometry::tet_mesh::boundary_faces;
-use meccano_core::mesher::adapt::{refine_to_tolerance, AdaptOptions};
+use meccano_core::mesher::adapt::refine_to_tolerance;
 use meccano_core::mesher::approximation::Tolerance;
 use meccano_core::mesher::pipeline::{map_and_untangle, MeshOptions, SlideGuard, StageTimes};
 use meccano_core::param::parameterize;
@@ -101,15 +101,7 @@ fn main() {
     let diag = bbox_diagonal(&s.v);
     let eps = opts.tolerance.absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
-    let adapt = AdaptOptions {
-        eps,
-        min_level: opts.min_level,
-        max_level: opts.max_level,
-        max_feature_level: opts.max_feature_level,
-        max_normal_angle: opts.max_normal_angle,
-        max_sample_ratio: opts.max_sample_ratio,
-    };
-    refine_to_tolerance(&mut forest, &map, &adapt, &mut |_, _| {}).unwrap();
+    refine_to_tolerance(&mut forest, &map, &opts.adapt(eps), &mut |_, _| {}).unwrap();
     let t = Instant::now();
     let attempt = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
     let (unit, tets, boundary, out) = (attempt.unit, attempt.tets, attempt.boundary, attempt.outcome);
@@ -184,8 +176,7 @@ fn main() {
     println!("normal spread at boundary nodes: q50 {:.1} q90 {:.1} q99 {:.1} max {:.1}; > 90: {}", q(0.5), q(0.9), q(0.99), q(1.0), spreads.iter().filter(|&&s| s > 90.0).count());
     // Where are the inverted ones?
     let cube_kind = |q: [f64; 3]| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count();
-    let (qual, inv) = meccano_core::geometry::quality::mesh_quality(&out.points, &tets);
-    let _ = qual;
+    let inv = &out.inverted;
     let input_index = meccano_core::geometry::distance::TriangleIndex::new(&s.v, &s.f);
     for (t, tet) in tets.iter().enumerate().filter(|(t, _)| inv[*t]) {
         let kinds: Vec<usize> = tet.iter().map(|&v| if boundary[v as usize] { cube_kind(unit[v as usize]) } else { 0 }).collect();

@@ -66,6 +66,20 @@ impl Default for MeshOptions {
     }
 }
 
+impl MeshOptions {
+    /// The refinement's options at absolute tolerance `eps`.
+    pub fn adapt(&self, eps: f64) -> AdaptOptions {
+        AdaptOptions {
+            eps,
+            min_level: self.min_level,
+            max_level: self.max_level,
+            max_normal_angle: self.max_normal_angle,
+            max_sample_ratio: self.max_sample_ratio,
+            max_feature_level: self.max_feature_level,
+        }
+    }
+}
+
 /// Default bound on how far a mapped boundary face may turn from its mapped children.
 pub const DEFAULT_MAX_NORMAL_ANGLE: f64 = 120.0;
 
@@ -181,19 +195,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let t = Instant::now();
     let cube = Polycube::new(&[[0, 0, 0]])?;
     let mut forest = cube.forest();
-    let adapt = refine_to_tolerance(
-        &mut forest,
-        map,
-        &AdaptOptions {
-            eps,
-            min_level: opts.min_level,
-            max_level: opts.max_level,
-            max_normal_angle: opts.max_normal_angle,
-            max_sample_ratio: opts.max_sample_ratio,
-            max_feature_level: opts.max_feature_level,
-        },
-        &mut |r, n| progress("refine", r, n),
-    )?;
+    let adapt = refine_to_tolerance(&mut forest, map, &opts.adapt(eps), &mut |r, n| progress("refine", r, n))?;
     times.refine = t.elapsed().as_secs_f64();
     let mut retries = 0;
     let mut best_left: Option<usize> = None;
