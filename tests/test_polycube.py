@@ -196,7 +196,7 @@ def _assert_valid_on_its_polycube(res, cubes, genus, hausdorff=0.01):
         assert any(around) and not all(around), p
 
 
-@pytest.mark.parametrize("name", ["torus", "double-torus", "knot-tube", "torus-turned", "rocker-arm"])
+@pytest.mark.parametrize("name", ["torus", "torus-var", "double-torus", "knot-tube", "torus-turned", "rocker-arm"])
 def test_automatic_polycube_for_curved_solids_maps_one_to_one_and_meshes_valid(name):
     from scipy.spatial.transform import Rotation
 
@@ -204,7 +204,8 @@ def test_automatic_polycube_for_curved_solids_maps_one_to_one_and_meshes_valid(n
 
     double = np.array([[x, y, 0] for x in range(5) for y in range(3) if (x, y) not in ((1, 1), (3, 1))])
     if name.startswith("torus"):
-        v, f, _ = toroid_torus(6)
+        # the varying tube radius: the map's cut starts fall on sliver triangles of the input
+        v, f, _ = toroid_torus(6, small=(lambda u: 0.8 * (1.0 + 0.5 * np.cos(u))) if name == "torus-var" else None)
         genus = 1
         if name == "torus-turned":  # moved, scaled and turned off the axes: the alignment finds them
             v = v @ Rotation.from_euler("xyz", [20, 35, 10], degrees=True).as_matrix().T * 7.0 + 3.0
@@ -225,7 +226,8 @@ def test_automatic_polycube_for_curved_solids_maps_one_to_one_and_meshes_valid(n
     # the map is proven one-to-one by the exact chart validation, on a polycube of the right genus
     assert rep["bijective"] and rep["polycube"]["genus"] == genus
     assert rep["polycube"]["corner_valences"] == [(3, rep["polycube"]["corners"])]
-    res = meccano.mesh(v, f, min_level=3)
+    # the varying torus at the default levels, where its refinement once ran to the level cap
+    res = meccano.mesh(v, f) if name == "torus-var" else meccano.mesh(v, f, min_level=3)
     # the rocker arm's surface error is 1.3 % of the diagonal (the 1 % target is missed there, see
     # docs/parts/polycube.md); the others' are under 0.4 %
     _assert_valid_on_its_polycube(res, pc.cubes, genus, 0.02 if name == "rocker-arm" else 0.01)

@@ -2,7 +2,7 @@
 //! surface: d(T) <= eps (Section 2, step 3). Each round tests only the boundary faces of the
 //! leaves the previous round created; the others passed already and did not change.
 
-use super::approximation::{mapped_corners, normal_deviation, sampled_distance, SampleIndex};
+use super::approximation::{mapped_corners, normal_deviation, sampled_distance, within_one_star, SampleIndex};
 use crate::param::boundary_map::BoundaryMap;
 use crate::bisection::Forest;
 use crate::error::{MeccanoError, Result};
@@ -80,7 +80,8 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, opts: &Ad
                 let level = forest.level(f.leaf);
                 let p = mapped_corners(map, tri)?;
                 let (d, far, longest) = sampled_distance(map, &samples, tri, p)?;
-                let coarse = level < opts.max_level && (d > opts.eps || normal_deviation(map, tri, p)? < cos_max);
+                let coarse = level < opts.max_level
+                    && (d > opts.eps || (normal_deviation(map, tri, p)? < cos_max && !within_one_star(map, tri)?));
                 let feature = level < opts.max_feature_level && misses_feature(far, longest);
                 Ok((coarse || feature).then_some(f.leaf))
             })

@@ -78,6 +78,21 @@ pub fn normal_deviation(map: &dyn BoundaryMap, tri: [Point3; 3], p: [Point3; 3])
     Ok(worst)
 }
 
+/// Whether Pi takes the whole of a meccano boundary triangle (its corners, edge midpoints and
+/// centroid) into the star of one surface vertex: there the surface is one cone, the cone is
+/// the same at every scale, and so is the fold [`normal_deviation`] measures on a face that a
+/// strongly anisotropic map crushes (a polycube map's cut start over a sliver triangle of the
+/// input: the varying torus's faces were split to the level cap, 30, and the slivers there
+/// could not be untangled). Refining such a face cannot resolve the surface any better, so
+/// the fold test stops at it. False for maps that cannot name their triangles.
+pub fn within_one_star(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<bool> {
+    let mid = |w: [f64; 3]| [0, 1, 2].map(|k| w[0] * tri[0][k] + w[1] * tri[1][k] + w[2] * tri[2][k]);
+    let third = 1.0 / 3.0;
+    let probes = [tri[0], tri[1], tri[2], mid([0.5, 0.5, 0.0]), mid([0.0, 0.5, 0.5]), mid([0.5, 0.0, 0.5]), mid([third; 3])];
+    let Some(tris) = map.surface_triangles(&probes)? else { return Ok(false) };
+    Ok(tris[0].iter().any(|v| tris.iter().all(|t| t.contains(v))))
+}
+
 /// The map's sample points (see [`BoundaryMap::samples`]) by plane of the meccano's boundary
 /// (axis, integer coordinate), for finding those inside a boundary triangle.
 pub struct SampleIndex {
@@ -193,6 +208,24 @@ mod tests {
         let ratio = d1 / d2;
         assert!((ratio - 16.0).abs() < 2.0, "ratio {ratio}");
         assert!(triangle_distance(&map, [[0.5, 0.5, 0.5], [1.0, 0.5, 0.5], [1.0, 1.0, 1.0]]).is_err());
+    }
+
+    #[test]
+    fn a_face_inside_one_vertex_star_is_found_and_a_larger_one_is_not() {
+        use crate::param::polycube::PolycubeBoundary;
+        use crate::param::polycube_map::PolycubeMap;
+        let (cubes, v, f, q) = crate::param::shapes::toroid_torus(3, 3.0, &|_| 1.0);
+        let b = PolycubeBoundary::new(&cubes).unwrap();
+        let map = PolycubeMap::from_vertex_map(b, &v, &f, &q, Default::default()).unwrap();
+        // a vertex inside the top chart (z = 1), off the chart's edges
+        let i = (0..q.len()).find(|&i| q[i][2] == 1.0 && map.boundary.charts_at(q[i]).len() == 1).unwrap();
+        let at = |h: f64| [q[i], [q[i][0] + h, q[i][1], 1.0], [q[i][0], q[i][1] + h, 1.0]];
+        assert!(within_one_star(&map, at(1e-4)).unwrap());
+        // a face across a unit square of the chart covers many surface triangles
+        assert!(!within_one_star(&map, [[0.1, 0.1, 1.0], [0.9, 0.1, 1.0], [0.1, 0.9, 1.0]]).unwrap());
+        // a map that cannot name its triangles never skips the fold test
+        let sphere = StarShapedMap::ellipsoid([0.0; 3], [1.0; 3]);
+        assert!(!within_one_star(&sphere, [[0.5, 0.5, 1.0], [0.5001, 0.5, 1.0], [0.5, 0.5001, 1.0]]).unwrap());
     }
 
     #[test]

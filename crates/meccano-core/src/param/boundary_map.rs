@@ -52,6 +52,13 @@ pub trait BoundaryMap: Sync {
     fn samples(&self) -> Vec<(Point3, Point3)> {
         Vec::new()
     }
+
+    /// The surface triangles (their three vertex ids) Pi takes the points into, for a map
+    /// that can name them; None when it cannot (the refinement's fold test then treats every
+    /// face alike, see [`crate::mesher::approximation::within_one_star`]).
+    fn surface_triangles(&self, _q: &[Point3]) -> Result<Option<Vec<[u32; 3]>>> {
+        Ok(None)
+    }
 }
 
 /// The unit direction from the unit cube's centre to a point of its boundary, for the analytic
@@ -297,5 +304,9 @@ impl BoundaryMap for crate::param::polycube_map::PolycubeMap {
 
     fn samples(&self) -> Vec<(Point3, Point3)> {
         self.q.iter().copied().zip(self.v.iter().copied()).collect()
+    }
+
+    fn surface_triangles(&self, q: &[Point3]) -> Result<Option<Vec<[u32; 3]>>> {
+        Ok(Some(self.pi(q)?.1.into_iter().map(|t| self.f[t as usize]).collect()))
     }
 }
