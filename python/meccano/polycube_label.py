@@ -3,7 +3,7 @@
 The labelling route of PolyCut / Evocube, written from their papers: the solid is turned so that
 its normals are near the axes (an orientation search), each triangle gets one of the labels
 +x, -x, +y, -y, +z, -z (0..5: axis = label // 2, side = +1 for even labels) by a graph cut
-(alpha-expansion, each move one s-t max-flow, scipy's BSD ``maximum_flow``), with
+(alpha-expansion, each move one s-t max-flow, OR-Tools' Apache-2.0 ``SimpleMaxFlow``), with
 
     data term       (A_t / mean A) (1 - n_t . d_label)
     smoothness      beta (edge length / mean length) between different labels on different axes,
@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+from scipy.sparse.csgraph import connected_components
 
 DIRS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)
 
@@ -105,6 +105,20 @@ def energy(labels, data, adj, w, opposite):
                                                                     w, opposite).sum()
 
 
+def _source_side(tails, heads, caps, s, t):
+    """The nodes on the source side of the minimum s-t cut (those the residual graph of a maximum
+    flow reaches from s: the smallest such side, the same whatever flow is found), by OR-Tools'
+    push-relabel max-flow (Apache-2.0; scipy's Dinic took 0.16 s a move on 20k triangles)."""
+    from ortools.graph.python import max_flow
+
+    g = max_flow.SimpleMaxFlow()
+    g.add_arcs_with_capacity(tails.astype(np.int32), heads.astype(np.int32), caps)
+    status = g.solve(s, t)
+    if status != g.OPTIMAL:
+        raise RuntimeError(f"the graph cut's max-flow failed (OR-Tools status {status})")
+    return np.asarray(g.get_source_side_min_cut(), dtype=np.int64)
+
+
 def _expand(labels, alpha, data, adj, w, opposite, scale):
     """One alpha-expansion move by an s-t min cut (node in the source set keeps its label)."""
     nt = len(labels)
@@ -132,16 +146,10 @@ def _expand(labels, alpha, data, adj, w, opposite, scale):
     rows = np.concatenate([np.full(nt, s), np.arange(nt), i])
     cols = np.concatenate([np.arange(nt), np.full(nt, t), j])
     caps = np.concatenate([unary1, unary0, pw])
-    cap = np.minimum(np.round(caps * scale), 2**30).astype(np.int32)
+    cap = np.minimum(np.round(caps * scale), 2**30).astype(np.int64)
     keep = cap > 0
-    g = sp.csr_matrix((cap[keep], (rows[keep], cols[keep])), shape=(nt + 2, nt + 2))
-    flow = maximum_flow(g, s, t, method="dinic").flow
-    resid = (g - flow).tocsr()
-    resid.data = (resid.data > 0).astype(np.int8)
-    resid.eliminate_zeros()
-    reach = breadth_first_order(resid, s, directed=True, return_predecessors=False)
     in_source = np.zeros(nt + 2, bool)
-    in_source[reach] = True
+    in_source[_source_side(rows[keep], cols[keep], cap[keep], s, t)] = True
     new = labels.copy()
     new[~in_source[:nt]] = alpha
     return new
