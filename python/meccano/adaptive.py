@@ -136,6 +136,18 @@ class AdaptiveMesh:
             raise _core.MeccanoError(f"repair_rings must be >= 0, got {r}")
         self._m.repair_rings = int(r)
 
+    @property
+    def smooth_old_rings(self) -> int:
+        """Rings of old nodes around a refinement's new nodes that its smoothing moves too (default
+        1; 0: the new nodes alone). Their moves are undone by the coarsening that follows."""
+        return int(self._m.smooth_old_rings)
+
+    @smooth_old_rings.setter
+    def smooth_old_rings(self, r: int) -> None:
+        if int(r) < 0:
+            raise _core.MeccanoError(f"smooth_old_rings must be >= 0, got {r}")
+        self._m.smooth_old_rings = int(r)
+
     def generations_below(self, leaves) -> np.ndarray:
         """#T: for each tetrahedron, the generations between its forest leaf and its nearest
         ancestor among ``leaves`` (e.g. an earlier ``leaf_of_tet``), 0 if none. Passed to

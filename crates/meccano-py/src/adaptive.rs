@@ -142,6 +142,14 @@ impl PyAdaptiveMesh {
     fn set_repair_rings(&mut self, r: usize) {
         self.mesh.options.rings = r;
     }
+    #[getter]
+    fn smooth_old_rings(&self) -> usize {
+        self.mesh.options.smooth_old_rings
+    }
+    #[setter]
+    fn set_smooth_old_rings(&mut self, r: usize) {
+        self.mesh.options.smooth_old_rings = r;
+    }
     /// The input surface Pi maps onto (v #V by 3, f #F by 3), or None for the box.
     fn surface<'py>(&self, py: Python<'py>) -> Option<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>)> {
         self.mesh.surface_map().map(|m| (arr3(py, &m.v), arr_u32(py, &m.f)))

@@ -64,7 +64,7 @@ pub struct BoundaryFace {
     pub macro_element: u32,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Forest {
     // Nodes.
     pub(super) coords: Vec<Point3>,
@@ -88,6 +88,51 @@ pub struct Forest {
     pub(super) free_pairs: Vec<u32>,
     pub(super) n_macro: u32,
     pub(super) n_leaves: usize,
+}
+
+/// `clone_from` reuses the target's storage: an adaptive mesh keeps a copy of its forest for
+/// undo at every adapt, and a fresh allocation of every array each time cost more than the copy.
+impl Clone for Forest {
+    fn clone(&self) -> Self {
+        Forest {
+            coords: self.coords.clone(),
+            node_edge: self.node_edge.clone(),
+            node_alive: self.node_alive.clone(),
+            free_nodes: self.free_nodes.clone(),
+            node_data: self.node_data.clone(),
+            verts: self.verts.clone(),
+            neigh: self.neigh.clone(),
+            parent: self.parent.clone(),
+            child: self.child.clone(),
+            info: self.info.clone(),
+            level: self.level.clone(),
+            free_pairs: self.free_pairs.clone(),
+            n_live_nodes: self.n_live_nodes,
+            n_macro_nodes: self.n_macro_nodes,
+            data_dim: self.data_dim,
+            n_macro: self.n_macro,
+            n_leaves: self.n_leaves,
+        }
+    }
+    fn clone_from(&mut self, s: &Self) {
+        self.coords.clone_from(&s.coords);
+        self.node_edge.clone_from(&s.node_edge);
+        self.node_alive.clone_from(&s.node_alive);
+        self.free_nodes.clone_from(&s.free_nodes);
+        self.node_data.clone_from(&s.node_data);
+        self.verts.clone_from(&s.verts);
+        self.neigh.clone_from(&s.neigh);
+        self.parent.clone_from(&s.parent);
+        self.child.clone_from(&s.child);
+        self.info.clone_from(&s.info);
+        self.level.clone_from(&s.level);
+        self.free_pairs.clone_from(&s.free_pairs);
+        self.n_live_nodes = s.n_live_nodes;
+        self.n_macro_nodes = s.n_macro_nodes;
+        self.data_dim = s.data_dim;
+        self.n_macro = s.n_macro;
+        self.n_leaves = s.n_leaves;
+    }
 }
 
 impl Forest {

@@ -73,12 +73,18 @@ pub struct RepairOptions {
     pub rounds: usize,
     /// Smooth the new nodes of every adapt (a surface mesh only), before the repair.
     pub smooth_new: bool,
+    /// With `smooth_new`, the old nodes within this many rings of the new ones move too (their
+    /// moves are logged, so the coarsening that follows puts them back). 0: new nodes alone.
+    pub smooth_old_rings: usize,
+    /// Sweeps of that smoothing (bunny run to t = 4, mean q1 drop / adapt seconds: 3 sweeps
+    /// -0.033, 6 sweeps -0.028, 12 sweeps -0.026 at 1.5x the adapt time of 6).
+    pub smooth_sweeps: usize,
     pub sus: SusOptions,
 }
 
 impl Default for RepairOptions {
     fn default() -> Self {
-        RepairOptions { repair_q1: 0.0, rings: 2, rounds: 2, smooth_new: true, sus: SusOptions { max_sweeps: 12, stall_sweeps: 6, ..SusOptions::default() } }
+        RepairOptions { repair_q1: 0.0, rings: 2, rounds: 2, smooth_new: true, smooth_old_rings: 1, smooth_sweeps: 6, sus: SusOptions { max_sweeps: 12, stall_sweeps: 6, ..SusOptions::default() } }
     }
 }
 
@@ -135,6 +141,17 @@ struct Undo {
     was_refine: bool,
 }
 
+/// The forest as it was before the adapt in progress, to put back if the adapt fails. Scratch
+/// storage, not state: its allocation is reused from adapt to adapt, and it takes no part in
+/// comparisons.
+#[derive(Debug, Clone, Default)]
+struct UndoForest(Option<Forest>);
+impl PartialEq for UndoForest {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// The adaptable mesh. Fields are the current state (fresh after every adapt).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AdaptiveMesh {
@@ -160,6 +177,7 @@ pub struct AdaptiveMesh {
     pub diagonal: f64,
     pub options: RepairOptions,
     undo: Undo,
+    before: UndoForest,
 }
 
 /// Records the forest's node events in order.
@@ -187,6 +205,18 @@ fn mean2(a: Point3, b: Point3) -> Point3 {
 
 fn mean3(a: Point3, b: Point3, c: Point3) -> Point3 {
     [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0)
+}
+
+/// Logs the old nodes (born at or before `generation`) that SUS moved: a node moved twice in one
+/// adapt keeps its first position as `before` and its last as `after`.
+fn log_moves(log: &mut HashMap<NodeKey, Moved>, original: HashMap<usize, [Point3; 3]>, v: &Values, born: &[u32], keys: &[NodeKey], generation: u32) {
+    for (g, first) in original {
+        if born[g] > generation {
+            continue;
+        }
+        let after = [v.x[g], v.u[g], v.p[g]];
+        log.entry(keys[g]).and_modify(|m| m.after = after).or_insert(Moved { key: keys[g], before: first, after });
+    }
 }
 
 fn on_unit_cube_boundary(q: Point3) -> bool {
@@ -288,6 +318,7 @@ impl AdaptiveMesh {
             diagonal,
             options: RepairOptions::default(),
             undo: Undo::default(),
+            before: UndoForest::default(),
         };
         // An affine image of Kossaczky bisection: the shapes repeat every 3 levels (no repair;
         // nothing can invert).
@@ -325,6 +356,7 @@ impl AdaptiveMesh {
             diagonal: out.diagonal,
             options: RepairOptions::default(),
             undo: Undo::default(),
+            before: UndoForest::default(),
         };
         m.options.repair_q1 = m.min_q1();
         Ok(m)
@@ -417,7 +449,7 @@ impl AdaptiveMesh {
         let mut roots: Vec<(u32, u32)> = leaf_mark.into_iter().collect();
         roots.sort_unstable();
         let rounds = roots.iter().map(|r| r.1).max().unwrap_or(0);
-        let before = self.forest.clone();
+        self.keep_forest();
         let mut events = Events::default();
         let mut current: Vec<u32> = roots.iter().map(|r| r.0).collect();
         for r in 1..=rounds {
@@ -425,7 +457,7 @@ impl AdaptiveMesh {
             current = roots.iter().filter(|x| x.1 > r).flat_map(|x| self.forest.leaf_descendants(x.0)).collect();
         }
         let seconds_forest = t0.elapsed().as_secs_f64();
-        self.rebuild_or_restore(before, events, data, true, seconds_forest, t0)
+        self.rebuild_or_restore(events, data, true, seconds_forest, t0)
     }
 
     /// Lets each tetrahedron's leaf be coarsened by up to `marks[t]` generations (the
@@ -442,21 +474,31 @@ impl AdaptiveMesh {
         }
         let mut marked: Vec<(u32, u8)> = leaf_mark.into_iter().filter(|x| x.1 > 0).map(|(l, m)| (l, m.min(255) as u8)).collect();
         marked.sort_unstable();
-        let before = self.forest.clone();
+        self.keep_forest();
         let mut events = Events::default();
         self.forest.coarsen_each(&marked, &mut events)?;
         let seconds_forest = t0.elapsed().as_secs_f64();
-        self.rebuild_or_restore(before, events, data, false, seconds_forest, t0)
+        self.rebuild_or_restore(events, data, false, seconds_forest, t0)
     }
 
     /// [`Self::rebuild`], or, if the repair leaves an element inverted, the forest as it was
     /// and a typed error: an adapt never hands back an invalid mesh (nothing else of the mesh
     /// is changed before the rebuild succeeds).
-    fn rebuild_or_restore(&mut self, before: Forest, ev: Events, data: Option<(&[f64], usize)>, refining: bool, seconds_forest: f64, t0: Instant) -> Result<(Option<Vec<f64>>, AdaptReport)> {
+    /// Copies the forest into the undo storage (reusing its allocation).
+    fn keep_forest(&mut self) {
+        match &mut self.before.0 {
+            Some(f) => f.clone_from(&self.forest),
+            None => self.before.0 = Some(self.forest.clone()),
+        }
+    }
+
+    fn rebuild_or_restore(&mut self, ev: Events, data: Option<(&[f64], usize)>, refining: bool, seconds_forest: f64, t0: Instant) -> Result<(Option<Vec<f64>>, AdaptReport)> {
         match self.rebuild(ev, data, refining, seconds_forest, t0) {
             Ok(r) => Ok(r),
             Err(e) => {
-                self.forest = before;
+                if let Some(f) = self.before.0.as_mut() {
+                    std::mem::swap(&mut self.forest, f);
+                }
                 Err(e)
             }
         }
@@ -611,10 +653,11 @@ impl AdaptiveMesh {
                     t.iter().for_each(|&x| near_prev_new[x as usize] = true);
                 }
             }
+            let layer_index: HashMap<NodeKey, usize> = lay.keys.iter().enumerate().skip(lay.n_forest_nodes).map(|(i, &k2)| (k2, i)).collect();
             let index_of = |key: NodeKey| -> Option<usize> {
                 match key {
                     NodeKey::Forest(id) => lay.index_of_forest.get(id as usize).copied().filter(|&i| i != NONE).map(|i| i as usize),
-                    other => lay.keys[lay.n_forest_nodes..].iter().position(|&k2| k2 == other).map(|i| i + lay.n_forest_nodes),
+                    other => layer_index.get(&other).copied(),
                 }
             };
             for mv in &prev.moved {
@@ -634,16 +677,36 @@ impl AdaptiveMesh {
         rep.bad_before = bad.len();
         rep.seconds_quality = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let mut moved_log = Vec::new();
+        let mut moved_log: HashMap<NodeKey, Moved> = HashMap::new();
         let mut bad = bad;
         if self.options.smooth_new && self.map.is_some() {
-            // The new nodes alone, a few sweeps: Pi puts new boundary nodes where the surface
-            // curves away from the parent's plane, and their elements lose some quality.
+            // The new nodes, a few sweeps: Pi puts new boundary nodes where the surface curves
+            // away from the parent's plane, and bisection's children of a distorted element are
+            // worse than it. The old nodes around them move too (logged for the undo): new nodes
+            // alone cannot lift a refined zone whose old nodes stay where the coarse mesh had them.
             let new_only: Vec<bool> = (0..n).map(|x| born[x] > self.generation && !restored[x]).collect();
-            let fresh: Vec<u32> = (0..lay.tets.len()).filter(|&e| lay.tets[e].iter().any(|&x| new_only[x as usize])).map(|e| e as u32).collect();
+            let mut movable = new_only.clone();
+            // Only a refinement moves old nodes: a coarsening puts the last refinement's moves back.
+            let old_rings = if refining { self.options.smooth_old_rings } else { 0 };
+            for _ in 0..old_rings {
+                let near: Vec<bool> = {
+                    let mut near = vec![false; n];
+                    for t in &lay.tets {
+                        if t.iter().any(|&x| movable[x as usize]) {
+                            t.iter().for_each(|&x| near[x as usize] = true);
+                        }
+                    }
+                    near
+                };
+                (0..n).for_each(|x| movable[x] = movable[x] || (near[x] && born[x] <= self.generation && !boundary[x]));
+            }
+            let fresh: Vec<u32> = (0..lay.tets.len()).filter(|&e| lay.tets[e].iter().any(|&x| movable[x as usize])).map(|e| e as u32).collect();
+            let smooth_sus = SusOptions { max_sweeps: self.options.smooth_sweeps, ..self.options.sus };
             if !fresh.is_empty() {
                 let ts = Instant::now();
-                bad = self.repair_nodes(&mut v, &lay.tets, &boundary, &fresh, Some(&new_only), 0, 1, &bad)?.4;
+                let (_, original, _, _, left) = self.repair_nodes(&mut v, &lay.tets, &boundary, &fresh, Some(&movable), 0, 1, &bad, &smooth_sus)?;
+                log_moves(&mut moved_log, original, &v, &born, &lay.keys, self.generation);
+                bad = left;
                 rep.seconds_smooth_new = ts.elapsed().as_secs_f64();
             }
         }
@@ -653,18 +716,8 @@ impl AdaptiveMesh {
                 // Still inverted: once more, on wider patches around what is left.
                 let (q, inv) = mesh_q1(&v.x, &lay.tets);
                 let left: Vec<u32> = (0..lay.tets.len()).filter(|&e| inv[e] || q[e] < self.options.repair_q1).map(|e| e as u32).collect();
-                let ((b, i), original, _, _, _) = self.repair_nodes(&mut v, &lay.tets, &boundary, &left, None, self.options.rings + 3, 3, &left)?;
-                for (g, first) in original {
-                    if born[g] > self.generation {
-                        continue;
-                    }
-                    let after = [v.x[g], v.u[g], v.p[g]];
-                    match moved_log.iter_mut().find(|m| m.key == lay.keys[g]) {
-                        Some(m) => m.after = after,
-                        None => moved_log.push(Moved { key: lay.keys[g], before: first, after }),
-                    }
-                }
-                moved_log.sort_by(|a, b| a.key.cmp(&b.key));
+                let ((b, i), original, _, _, _) = self.repair_nodes(&mut v, &lay.tets, &boundary, &left, None, self.options.rings + 3, 3, &left, &self.options.sus)?;
+                log_moves(&mut moved_log, original, &v, &born, &lay.keys, self.generation);
                 (bad_after, inverted_after) = (b, i);
             }
             if inverted_after > 0 {
@@ -704,7 +757,9 @@ impl AdaptiveMesh {
                 },
             );
         }
-        self.undo = Undo { retired, moved: moved_log, was_refine: refining };
+        let mut moved: Vec<Moved> = moved_log.into_values().collect();
+        moved.sort_by(|a, b| a.key.cmp(&b.key));
+        self.undo = Undo { retired, moved, was_refine: refining };
         self.points = v.x;
         self.unit = v.u;
         self.parametric = v.p;
@@ -721,14 +776,9 @@ impl AdaptiveMesh {
     /// SUS on the patches around the bad tetrahedra. Returns (bad left, inverted left, nodes
     /// allowed to move, patch tetrahedra) and logs the old nodes it moved.
     #[allow(clippy::too_many_arguments)]
-    fn repair(&self, v: &mut Values, tets: &[[u32; 4]], boundary: &[bool], bad: &[u32], born: &[u32], keys: &[NodeKey], moved_log: &mut Vec<Moved>) -> Result<(usize, usize, usize, usize)> {
-        let (left, original, nodes, patch, _) = self.repair_nodes(v, tets, boundary, bad, None, self.options.rings, self.options.rounds.max(1), bad)?;
-        for (g, before) in original {
-            if born[g] <= self.generation {
-                moved_log.push(Moved { key: keys[g], before, after: [v.x[g], v.u[g], v.p[g]] });
-            }
-        }
-        moved_log.sort_by(|a, b| a.key.cmp(&b.key));
+    fn repair(&self, v: &mut Values, tets: &[[u32; 4]], boundary: &[bool], bad: &[u32], born: &[u32], keys: &[NodeKey], moved_log: &mut HashMap<NodeKey, Moved>) -> Result<(usize, usize, usize, usize)> {
+        let (left, original, nodes, patch, _) = self.repair_nodes(v, tets, boundary, bad, None, self.options.rings, self.options.rounds.max(1), bad, &self.options.sus)?;
+        log_moves(moved_log, original, v, born, keys, self.generation);
         Ok((left.0, left.1, nodes, patch))
     }
 
@@ -739,7 +789,7 @@ impl AdaptiveMesh {
     /// inverted) left, the moved nodes' first positions, movable nodes, patch tetrahedra, the
     /// bad tetrahedra left).
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
-    fn repair_nodes(&self, v: &mut Values, tets: &[[u32; 4]], boundary: &[bool], bad: &[u32], only: Option<&[bool]>, rings: usize, rounds: usize, all_bad: &[u32]) -> Result<((usize, usize), HashMap<usize, [Point3; 3]>, usize, usize, Vec<u32>)> {
+    fn repair_nodes(&self, v: &mut Values, tets: &[[u32; 4]], boundary: &[bool], bad: &[u32], only: Option<&[bool]>, rings: usize, rounds: usize, all_bad: &[u32], sus: &SusOptions) -> Result<((usize, usize), HashMap<usize, [Point3; 3]>, usize, usize, Vec<u32>)> {
         let n = v.x.len();
         // Node -> tetrahedra (CSR).
         let mut start = vec![0u32; n + 1];
@@ -822,14 +872,14 @@ impl AdaptiveMesh {
             // by an earlier slide), the patch is smoothed with the boundary held instead.
             let sliding = self.map.as_ref().map(|map| MeccanoChart::new(map, &lu, &local_tets, &lb, SlideGuard::CubeFaces)).transpose()?;
             let mut outcome = match &sliding {
-                Some(chart) => untangle_and_smooth(&lx, &local_tets, &fixed, BoundaryMode::Sliding(chart), &self.options.sus).map(|o| {
+                Some(chart) => untangle_and_smooth(&lx, &local_tets, &fixed, BoundaryMode::Sliding(chart), sus).map(|o| {
                     let units: Vec<Point3> = (0..global.len() as u32).map(|l| chart.unit_of(l)).collect();
                     (o, Some(units))
                 }),
-                None => untangle_and_smooth(&lx, &local_tets, &fixed, BoundaryMode::Fixed, &self.options.sus).map(|o| (o, None)),
+                None => untangle_and_smooth(&lx, &local_tets, &fixed, BoundaryMode::Fixed, sus).map(|o| (o, None)),
             };
             if outcome.is_err() && sliding.is_some() {
-                outcome = untangle_and_smooth(&lx, &local_tets, &fixed, BoundaryMode::Fixed, &self.options.sus).map(|o| (o, None));
+                outcome = untangle_and_smooth(&lx, &local_tets, &fixed, BoundaryMode::Fixed, sus).map(|o| (o, None));
             }
             // A patch SUS refuses even so (mostly inverted) is left as it is, and counted.
             if let Ok((o, units)) = outcome {
@@ -918,6 +968,7 @@ impl AdaptiveMesh {
             diagonal: s.diagonal,
             options: RepairOptions { repair_q1: s.repair_q1, rings: s.rings as usize, ..RepairOptions::default() },
             undo: Undo::default(),
+            before: UndoForest::default(),
         })
     }
 }
