@@ -180,7 +180,7 @@ def test_cli_writes_the_report_the_vtus_and_the_pictures(tmp_path, monkeypatch):
     assert main(["heat", str(tmp_path / "box.obj"), "--out", str(out), "--problem", "manufactured", "--t-end", "0.6",
                  "--tol", "0.2", "--save-interval", "0.3", "--quiet"]) == 0
     rep = json.loads((out / "report.json").read_text())
-    keys = {"t", "tau", "nodes", "tets", "eta_space", "eta_time", "min_q1", "mean_q1", "pct_q1_below_0.1",
+    keys = {"t", "tau", "nodes", "tets", "eta_space", "eta_time", "eta_coarsen", "min_q1", "mean_q1", "pct_q1_below_0.1",
             "pct_q1_below_0.2", "pct_q1_below_0.3", "cg_iterations", "assemble_s", "solve_s", "estimate_s", "adapt_s",
             "error_l2", "error_h1", "error_l2_interval"}
     assert all(set(s) == keys for s in rep["steps"])
@@ -226,3 +226,30 @@ def test_the_loop_takes_an_adapt_refusal_and_nothing_else():
     m = _RefusingMesh(_adaptive_box([-1] * 3, [1] * 3, 6), meccano.MeccanoError("some other failure"))
     with pytest.raises(meccano.MeccanoError, match="some other failure"):
         run_heat(m, Manufactured(), Frame.of(m.points), o)
+
+
+@pytest.mark.parametrize("field, zero", [(lambda p: 1.0 + p @ [0.5, -2.0, 0.25], True),
+                                          (lambda p: np.sin(3 * p[:, 0]) * np.exp(p[:, 1] * p[:, 2]), False)])
+def test_the_coarsening_term_is_the_l2_norm_of_what_the_injection_loses(field, zero):
+    # Reference: refining the coarsened mesh with the same marks gives the fine mesh back, and
+    # the refinement's midpoint transfer is the coarse field evaluated at the fine nodes, exactly
+    # (the data is shifted by 1 so the mesh does not restore the removed nodes' old values).
+    from meccano.heat.estimator import coarsening_error
+
+    m = meccano.AdaptiveMesh.box([-1.0] * 3, [1.0] * 3, 6)
+    marks = (np.linalg.norm(m.points[m.tets].mean(axis=1) - [0.3, -0.2, 0.1], axis=1) < 0.6).astype(np.int64) * 3
+    initial = m.leaf_of_tet.copy()
+    m.refine(marks)
+    u = field(m.points)
+    fine_points, fine_tets, fine_keys, fine_unit = m.points.copy(), m.tets.copy(), m.node_keys.copy(), m.unit.copy()
+    _, M = fem.assemble(fine_points, fine_tets, 1.0)
+    uc = m.coarsen(m.generations_below(initial), data=u)
+    e = coarsening_error(fine_unit, fine_keys, M, u, m.unit, m.node_keys, np.asarray(m.tets, dtype=np.int64), uc)
+    back = m.refine(marks, data=uc + 1.0) - 1.0
+    assert np.array_equal(m.node_keys, fine_keys) and np.array_equal(m.tets, fine_tets)
+    d = u - back
+    ref = float(np.sqrt(d @ (M @ d)))
+    if zero:
+        assert e < 1e-12 and ref < 1e-12
+    else:
+        assert ref > 1e-3 and abs(e - ref) <= 1e-9 * ref

@@ -246,11 +246,11 @@ def summarize(res, heat_s, mesh_s, has_exact) -> dict:
 
 
 def effectivity(steps, key="error_l2_interval") -> np.ndarray:
-    """Per step n: max_{k<=n} (eta_space + eta_time)_k over the true L-infinity(0, t_n; L2)
+    """Per step n: max_{k<=n} (eta_space + eta_time + eta_coarsen)_k over the true L-infinity(0, t_n; L2)
     error of the backward-Euler (dG(0)) solution, max_{k<=n} of ``error_l2_interval`` (the
     error over all of (t_{k-1}, t_k], where the discrete solution is U^k): the quantity the
     Eriksson-Johnson estimate bounds. ``key="error_l2"`` compares with the error at the
     time nodes only instead."""
-    eta = np.maximum.accumulate([s["eta_space"] + s["eta_time"] for s in steps])
+    eta = np.maximum.accumulate([s["eta_space"] + s["eta_time"] + s.get("eta_coarsen", 0.0) for s in steps])
     err = np.maximum.accumulate([s[key] for s in steps])
     return eta / err

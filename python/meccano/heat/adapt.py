@@ -22,7 +22,7 @@ import numpy as np
 
 from .._core import MeccanoError, UntanglingError
 from ..quality import tet_quality
-from .estimator import errors, estimate
+from .estimator import coarsening_error, errors, estimate
 from .marking import STRATEGIES, Marking
 from .solver import StepSolver, mesh_system
 
@@ -214,6 +214,7 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
     try:
         while t < o.t_end * (1 - 1e-12):
             timing = {"assemble_s": 0.0, "solve_s": 0.0, "estimate_s": 0.0, "adapt_s": 0.0}
+            eta_coarsen = 0.0
             cg = 0
             # 1. coarsen from the previous step's indicators
             skip_coarsen = max(skip_coarsen - 1, 0)
@@ -226,6 +227,7 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
                 # runs only when it can remove a noticeable share of the elements.
                 if cm.any() and cm.mean() >= o.coarsen_min_fraction:
                     n_before = len(lev)
+                    fine = (np.asarray(mesh.unit), np.asarray(mesh.node_keys), current().M, u)
                     try:
                         both = np.asarray(mesh.coarsen(cm.astype(np.int64) * o.bisections, data=np.stack([u, floor], 1)))
                     except UntanglingError:
@@ -234,6 +236,10 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
                     else:
                         u, floor = both[:, 0].copy(), both[:, 1].copy()
                         changed()
+                        te = time.perf_counter()
+                        eta_coarsen = o.c2 * coarsening_error(*fine, np.asarray(mesh.unit), np.asarray(mesh.node_keys),
+                                                              np.asarray(mesh.tets, dtype=np.int64), u)
+                        timing["estimate_s"] += time.perf_counter() - te
                         if len(mesh.tets) > 0.995 * n_before:
                             skip_coarsen = o.coarsen_backoff + 1  # the patches that could merge have merged
                 timing["adapt_s"] += time.perf_counter() - ta
@@ -300,7 +306,7 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
             s = current()
             qd, q1 = quality()
             step = {"t": t, "tau": tau_eff, "nodes": int(len(s.points)), "tets": int(len(s.tets)),
-                    "eta_space": est.eta_space, "eta_time": est.eta_time, **qd, "cg_iterations": int(cg), **timing}
+                    "eta_space": est.eta_space, "eta_time": est.eta_time, "eta_coarsen": eta_coarsen, **qd, "cg_iterations": int(cg), **timing}
             if problem.has_exact:
                 step["error_l2"], step["error_h1"] = errors(s.points, s.tets, u, problem, t, s.qpoints)
                 # Backward Euler is the dG(0) method: its solution is U^n on all of (t_{n-1}, t_n],

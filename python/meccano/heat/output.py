@@ -11,7 +11,7 @@ import numpy as np
 
 from ..io import atomic_output
 
-STEP_KEYS = ("t", "tau", "nodes", "tets", "eta_space", "eta_time", "min_q1", "mean_q1", "pct_q1_below_0.1",
+STEP_KEYS = ("t", "tau", "nodes", "tets", "eta_space", "eta_time", "eta_coarsen", "min_q1", "mean_q1", "pct_q1_below_0.1",
              "pct_q1_below_0.2", "pct_q1_below_0.3", "cg_iterations", "assemble_s", "solve_s", "estimate_s", "adapt_s")
 ERROR_KEYS = ("error_l2", "error_h1", "error_l2_interval")
 
