@@ -242,9 +242,11 @@ def test_the_coarsening_term_is_the_l2_norm_of_what_the_injection_loses(field, z
     m.refine(marks)
     u = field(m.points)
     fine_points, fine_tets, fine_keys, fine_unit = m.points.copy(), m.tets.copy(), m.node_keys.copy(), m.unit.copy()
+    fine_leaves = m.leaf_of_tet.copy()
     _, M = fem.assemble(fine_points, fine_tets, 1.0)
     uc = m.coarsen(m.generations_below(initial), data=u)
-    e = coarsening_error(fine_unit, fine_keys, M, u, m.unit, m.node_keys, np.asarray(m.tets, dtype=np.int64), uc)
+    e = coarsening_error(fine_unit, fine_keys, fine_leaves, M, u, m.unit, m.node_keys, np.asarray(m.tets, dtype=np.int64),
+                         m.leaf_of_tet, uc)
     back = m.refine(marks, data=uc + 1.0) - 1.0
     assert np.array_equal(m.node_keys, fine_keys) and np.array_equal(m.tets, fine_tets)
     d = u - back

@@ -215,6 +215,7 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
         while t < o.t_end * (1 - 1e-12):
             timing = {"assemble_s": 0.0, "solve_s": 0.0, "estimate_s": 0.0, "adapt_s": 0.0}
             eta_coarsen = 0.0
+            coarsened = None
             cg = 0
             # 1. coarsen from the previous step's indicators
             skip_coarsen = max(skip_coarsen - 1, 0)
@@ -227,7 +228,7 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
                 # runs only when it can remove a noticeable share of the elements.
                 if cm.any() and cm.mean() >= o.coarsen_min_fraction:
                     n_before = len(lev)
-                    fine = (np.asarray(mesh.unit), np.asarray(mesh.node_keys), current().M, u)
+                    fine = (np.asarray(mesh.unit), np.asarray(mesh.node_keys), np.asarray(mesh.leaf_of_tet), current().M, u)
                     try:
                         both = np.asarray(mesh.coarsen(cm.astype(np.int64) * o.bisections, data=np.stack([u, floor], 1)))
                     except UntanglingError:
@@ -236,13 +237,17 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
                     else:
                         u, floor = both[:, 0].copy(), both[:, 1].copy()
                         changed()
-                        te = time.perf_counter()
-                        eta_coarsen = o.c2 * coarsening_error(*fine, np.asarray(mesh.unit), np.asarray(mesh.node_keys),
-                                                              np.asarray(mesh.tets, dtype=np.int64), u)
-                        timing["estimate_s"] += time.perf_counter() - te
+                        coarsened = fine
                         if len(mesh.tets) > 0.995 * n_before:
                             skip_coarsen = o.coarsen_backoff + 1  # the patches that could merge have merged
                 timing["adapt_s"] += time.perf_counter() - ta
+            if coarsened is not None:
+                # The error the coarsening's injection made (the estimate's C2 term).
+                te = time.perf_counter()
+                eta_coarsen = o.c2 * coarsening_error(*coarsened, np.asarray(mesh.unit), np.asarray(mesh.node_keys),
+                                                      np.asarray(mesh.tets, dtype=np.int64),
+                                                      np.asarray(mesh.leaf_of_tet), u)
+                timing["estimate_s"] += time.perf_counter() - te
             nxt = next(s for s in stops if s > t * (1 + 1e-12) + 1e-15)
             u_old = u
             x0 = u

@@ -47,40 +47,43 @@ def errors(points, tets, u, problem, t, qpoints):
     return float(l2), float(h1)
 
 
-def coarsening_error(fine_unit, fine_keys, fine_mass, u_fine, coarse_unit, coarse_keys, coarse_tets, u_coarse):
+def coarsening_error(fine_unit, fine_keys, fine_leaves, fine_mass, u_fine, coarse_unit, coarse_keys, coarse_tets,
+                     coarse_leaves, u_coarse):
     """||U - I U||_L2 on the fine mesh: the error a coarsening's injection makes (Eriksson-Johnson's
     coarsening term, ALBERTA's C2 term). I U, the coarse P1 field, is evaluated at every fine node:
-    a node the coarsening kept has its own value; a removed one lies in a coarse element of the
-    nested meshes (located in the meccano's unit cube, where the forest's meshes are nested) and
-    takes the coarse field's value there. Exact for the box; on a surface mesh the unit positions
-    of boundary nodes slid by a repair make the nesting (and this value) approximate."""
+    a node the coarsening kept has its own value; a removed one lies in a coarse element the
+    coarsening made (a forest leaf that was not one before), located in the meccano's unit cube
+    where the forest's meshes are nested, and takes the coarse field's value there. Exact for the
+    box; on a surface mesh the unit positions of boundary nodes slid by a repair make the nesting
+    (and this value) approximate."""
     from scipy.spatial import cKDTree
 
     fk = np.ascontiguousarray(fine_keys, dtype=np.int64)
     ck = np.ascontiguousarray(coarse_keys, dtype=np.int64)
     view = lambda a: a.view([("", a.dtype)] * a.shape[1]).ravel()  # noqa: E731 (rows as records)
     order = np.argsort(view(ck), kind="stable")
-    pos = np.searchsorted(view(ck)[order], view(fk))
-    pos = np.minimum(pos, len(ck) - 1)
+    pos = np.minimum(np.searchsorted(view(ck)[order], view(fk)), len(ck) - 1)
     kept = view(ck)[order][pos] == view(fk)
     iu = np.empty(len(fk))
     iu[kept] = u_coarse[order[pos[kept]]]
     gone = np.flatnonzero(~kept)
     if len(gone):
-        corners = coarse_unit[coarse_tets]  # T x 4 x 3
-        tree = cKDTree(corners.mean(axis=1))
-        k = min(16, len(coarse_tets))
-        _, cand = tree.query(fine_unit[gone], k=k)
+        made = np.flatnonzero(~np.isin(coarse_leaves, fine_leaves))
+        cand_tets = coarse_tets[made] if len(made) else coarse_tets
+        corners = coarse_unit[cand_tets]  # C x 4 x 3
+        k = min(8, len(cand_tets))
+        _, cand = cKDTree(corners.mean(axis=1)).query(fine_unit[gone], k=k)
         cand = cand.reshape(len(gone), k)
-        # Barycentric coordinates of each removed node in each candidate element.
         a = corners[cand]  # G x k x 4 x 3
-        m = np.transpose(a[:, :, 1:] - a[:, :, :1], (0, 1, 3, 2))  # G x k x 3 x 3
-        rhs = fine_unit[gone][:, None, :] - a[:, :, 0]
-        lam = np.linalg.solve(m, rhs[..., None])[..., 0]
+        p = fine_unit[gone][:, None, :]
+        e1, e2, e3 = a[:, :, 1] - a[:, :, 0], a[:, :, 2] - a[:, :, 0], a[:, :, 3] - a[:, :, 0]
+        q = p - a[:, :, 0]
+        det = lambda x, y, z: np.einsum("gkc,gkc->gk", x, np.cross(y, z))  # noqa: E731
+        vol = det(e1, e2, e3)
+        lam = np.stack([det(q, e2, e3), det(e1, q, e3), det(e1, e2, q)], axis=-1) / vol[..., None]
         bary = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)  # G x k x 4
         best = np.argmax(bary.min(-1), axis=1)
-        b = bary[np.arange(len(gone)), best]
-        t = coarse_tets[cand[np.arange(len(gone)), best]]
-        iu[gone] = (b * u_coarse[t]).sum(-1)
+        rows = np.arange(len(gone))
+        iu[gone] = (bary[rows, best] * u_coarse[cand_tets[cand[rows, best]]]).sum(-1)
     d = u_fine - iu
     return float(np.sqrt(max(d @ (fine_mass @ d), 0.0)))

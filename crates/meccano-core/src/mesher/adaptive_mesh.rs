@@ -30,7 +30,7 @@
 //! cube, no chord layer (its boundary is planar, so four boundary vertices do no harm).
 
 use crate::param::boundary_map::BoundaryMap;
-use super::chords::{chord_layer, Split};
+use super::chords::{chord_layer_with_boundary, Split};
 use super::pipeline::{MeccanoChart, MeshOutput, SlideGuard};
 use super::surface_map::SurfaceMap;
 use crate::bisection::{Forest, ForestRaw, NodeHook, Polycube, NONE};
@@ -245,7 +245,9 @@ fn layout(forest: &Forest, layer: bool) -> Layout {
         let leaf_of_tet = leaves.leaf_ids.clone();
         return Layout { tets: leaves.tets, leaf_of_tet, keys, index_of_forest, n_forest_nodes };
     }
-    let l = chord_layer(&leaves.points, &leaves.tets);
+    // The leaf mesh's boundary faces are the forest's faces without a neighbour.
+    let bfaces: Vec<[u32; 3]> = forest.boundary_faces().iter().map(|f| f.nodes.map(|n| index_of_forest[n as usize])).collect();
+    let l = chord_layer_with_boundary(&leaves.points, &leaves.tets, &bfaces);
     let id = |i: u32| leaves.node_ids[i as usize];
     for s in &l.splits {
         keys.push(match *s {

@@ -52,15 +52,21 @@ fn key(a: u32, b: u32) -> (u32, u32) {
 /// Inputs: points #P by 3 (meccano coordinates), tets #T by 4.
 /// Output: the refined mesh, its map to the input tetrahedra and the list of splits.
 pub fn chord_layer(points: &[Point3], tets: &[[u32; 4]]) -> ChordLayer {
+    chord_layer_with_boundary(points, tets, &boundary_faces(tets))
+}
+
+/// [`chord_layer`] given the mesh's boundary faces (`bfaces`, any order and orientation): a
+/// caller that knows them (the forest, from its face neighbours) saves the face matching over the
+/// whole mesh, most of the layer's time on a large mesh.
+pub fn chord_layer_with_boundary(points: &[Point3], tets: &[[u32; 4]], bfaces: &[[u32; 3]]) -> ChordLayer {
     let mut pts = points.to_vec();
     let mut tets = tets.to_vec();
     let mut leaf: Vec<u32> = (0..tets.len() as u32).collect();
     let mut splits = Vec::new();
-    let bfaces = boundary_faces(&tets);
     let mut on_boundary = vec![false; pts.len()];
     bfaces.iter().flatten().for_each(|&v| on_boundary[v as usize] = true);
     let mut boundary_edges = std::collections::HashSet::new();
-    for f in &bfaces {
+    for f in bfaces {
         for (i, j) in [(0, 1), (1, 2), (2, 0)] {
             boundary_edges.insert(key(f[i], f[j]));
         }
