@@ -64,7 +64,7 @@ pub struct BoundaryFace {
     pub macro_element: u32,
 }
 
-#[derive(Debug, PartialEq)]
+#[derive(Debug, PartialEq, Default)]
 pub struct Forest {
     // Nodes.
     pub(super) coords: Vec<Point3>,
@@ -90,29 +90,13 @@ pub struct Forest {
     pub(super) n_leaves: usize,
 }
 
-/// `clone_from` reuses the target's storage: an adaptive mesh keeps a copy of its forest for
-/// undo at every adapt, and a fresh allocation of every array each time cost more than the copy.
+/// `clone_from` reuses the target's storage: an adaptive mesh copies its forest for undo at every
+/// adapt, into the same arrays each time instead of freshly allocated ones.
 impl Clone for Forest {
     fn clone(&self) -> Self {
-        Forest {
-            coords: self.coords.clone(),
-            node_edge: self.node_edge.clone(),
-            node_alive: self.node_alive.clone(),
-            free_nodes: self.free_nodes.clone(),
-            node_data: self.node_data.clone(),
-            verts: self.verts.clone(),
-            neigh: self.neigh.clone(),
-            parent: self.parent.clone(),
-            child: self.child.clone(),
-            info: self.info.clone(),
-            level: self.level.clone(),
-            free_pairs: self.free_pairs.clone(),
-            n_live_nodes: self.n_live_nodes,
-            n_macro_nodes: self.n_macro_nodes,
-            data_dim: self.data_dim,
-            n_macro: self.n_macro,
-            n_leaves: self.n_leaves,
-        }
+        let mut f = Forest::default();
+        f.clone_from(self);
+        f
     }
     fn clone_from(&mut self, s: &Self) {
         self.coords.clone_from(&s.coords);
