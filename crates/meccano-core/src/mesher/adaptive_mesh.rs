@@ -21,7 +21,9 @@
 //!    mean of its edge's ends' (a point of the same cube face) and its position in the solid
 //!    is Pi of that, on the input surface.
 //!
-//! Then every tetrahedron is measured (exact orientation predicate); where one is inverted or
+//! On a surface mesh the new nodes then get a few SUS sweeps, and after a refinement the interior
+//! old nodes around them too (their moves logged like a repair's, so a coarsening puts them
+//! back). Then every tetrahedron is measured (exact orientation predicate); where one is inverted or
 //! below `repair_q1`, SUS moves the nodes within a few rings of it (never the whole mesh),
 //! boundary nodes sliding on the surface through Pi, the others fixed. Old nodes moved by such a
 //! repair are remembered for one adapt: coarsening back restores them.
