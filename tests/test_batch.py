@@ -169,7 +169,10 @@ def test_an_interrupted_batch_leaves_no_partial_output_and_no_process(inputs, tm
         time.sleep(0.2)
     assert (out / f"ball{RECORD}").exists(), "the small input should finish while the big one runs"
     proc.send_signal(signal.SIGINT)  # Ctrl-C while slow.obj is being meshed
-    proc.communicate(timeout=60)
+    t_int = time.time()
+    _, err = proc.communicate(timeout=60)
+    assert time.time() - t_int < 30, "Ctrl-C must stop the batch promptly"
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     time.sleep(1.5)
     assert sorted(p.name for p in out.iterdir()) == ["ball.batch.json", "ball.report.json", "ball.vtu"]
     left = [p for p in psutil.process_iter(["cmdline"]) if any(str(out) in (a or "") for a in (p.info["cmdline"] or []))]

@@ -16,6 +16,7 @@ With a remote scheduler the workers must see the inputs and the output folder at
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import glob
 import hashlib
@@ -311,6 +312,7 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
         from dask.distributed import Client, LocalCluster, as_completed
 
         cluster = None
+        futures = {}
         if scheduler is None:
             cluster = LocalCluster(n_workers=min(n_workers, len(todo)), threads_per_worker=1, processes=True,
                                    dashboard_address=":0", memory_limit=0)
@@ -329,7 +331,10 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
             bar = _progress(len(jobs), progress)
             for i in rows:
                 _tick(bar, rows[i])
+            # Largest inputs first: a long job started last would leave the other workers idle
+            # at the end (longest-processing-time-first order; file size stands for the time).
             futures = {client.submit(run_job, jobs[i], str(out), timeout, memory_limit, threads, pure=False,
+                                     priority=_input_size(jobs[i].input),
                                      key=f"meccano-batch-{jobs[i].name}-{uuid.uuid4().hex[:8]}"): i for i in todo}
             for fut in as_completed(futures):
                 i = futures[fut]
@@ -340,10 +345,16 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
                                "error_message": str(e)[:400], "output": ""}
                 _tick(bar, rows[i])
         except BaseException:
-            # Interrupted (Ctrl-C) or failed: no worker may go on writing into DIR. The children
-            # end with their workers (they watch their parent); their scratch goes with them.
-            _close(client, cluster)
-            time.sleep(1.0)
+            # Interrupted (Ctrl-C) or failed: no worker may go on writing into DIR. The jobs are
+            # cancelled, and on a local cluster the running mesher processes killed, so the
+            # workers close at once instead of waiting for their jobs. (On a remote scheduler a
+            # running job ends on its worker, and cannot publish: its scratch folder is gone.)
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures))
+            if cluster is not None:
+                _kill_mesher_children()
+            _close(client, cluster, quiet=True)
+            time.sleep(0.5)
             shutil.rmtree(out / SCRATCH, ignore_errors=True)
             raise
         _close(client, cluster)
@@ -365,10 +376,51 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
     return table
 
 
-def _close(client, cluster) -> None:
-    client.close()
-    if cluster is not None:
-        cluster.close()
+def _input_size(path: str) -> int:
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0
+
+
+def _kill_mesher_children() -> None:
+    """Kills this process's descendants that mesh an input (``meccano.batch_child``)."""
+    import psutil
+
+    procs = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if "meccano.batch_child" in p.cmdline():
+                procs.append(p)
+                p.kill()
+        except psutil.Error:
+            pass
+    psutil.wait_procs(procs, timeout=5)
+
+
+def _close(client, cluster, quiet: bool = False) -> None:
+    """Closes the client and the local cluster. ``quiet``: after the processes were killed,
+    where closing may fail and Dask's complaints about lost workers tell the user nothing."""
+    if not quiet:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+        return
+    import logging
+
+    muted = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [m.level for m in muted]
+    for m in muted:
+        m.setLevel(logging.CRITICAL + 1)
+    try:
+        with contextlib.suppress(Exception):
+            client.close(timeout=5)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=5)
+    finally:
+        for m, lv in zip(muted, levels):
+            m.setLevel(lv)
 
 
 def _skipped_row(job: Job) -> dict:

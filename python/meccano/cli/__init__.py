@@ -40,3 +40,7 @@ def main(argv=None) -> int:
     except OSError as e:
         print(f"meccano {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # Ctrl-C is the user's choice, not a failure to explain with a traceback.
+        print(f"meccano {args.command}: interrupted", file=sys.stderr)
+        return 130
