@@ -214,6 +214,16 @@ def test_every_file_meccano_mesh_writes_honours_the_umask(tmp_path):
         assert stat.S_IMODE((out / name).stat().st_mode) == 0o640, name
 
 
+def test_cli_names_a_bad_surface_once_and_says_how_to_repair_it(tmp_path):
+    r = run_cli("mesh", DATA / "stanford-bunny.obj", "-o", tmp_path / "b.vtu")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert "OpenSurfaceError" in last and "--fill-holes" in last
+    first_hole = next(line for line in r.stderr.splitlines() if "open boundary: a hole" in line)
+    assert r.stderr.count(first_hole) == 1  # the defects listed once, not again in the error line
+    assert not (tmp_path / "b.vtu").exists()
+
+
 def test_cli_meshes_genus_one_with_an_automatic_polycube(tmp_path):
     import meshio
 

@@ -18,7 +18,7 @@ from ..mesh import DEFAULT_EPS_REL, mesh
 from ..polycube import PolycubeError
 from ..report import format_quality_table
 from ..options import MAX_LEVEL, MESH_OUTPUT_FORMATS, mesh_options
-from ..surface import SURFACE_SUFFIXES, SurfaceError, format_report, read_surface_arrays
+from ..surface import SURFACE_SUFFIXES, OpenSurfaceError, SurfaceError, format_report, read_surface_arrays
 
 
 def add_parser(sub):
@@ -94,7 +94,10 @@ def run(args) -> int:
         if e.report.get("genus"):
             print(f"meccano mesh: a surface of genus {e.report['genus']} needs a polycube meccano: "
                   f"meccano mesh {args.surface} --polycube P.json -o OUT", file=sys.stderr)
-        print(f"meccano mesh: error: {e}", file=sys.stderr)
+        # The report above lists the defects; the error line names the class, not the list again.
+        hint = "; --fill-holes closes the holes" if isinstance(e, OpenSurfaceError) else ""
+        print(f"meccano mesh: error: {args.surface} is not a valid surface for the meccano method "
+              f"({type(e).__name__}: the defects are listed above{hint})", file=sys.stderr)
         return 2
     except PolycubeError as e:
         print(f"meccano mesh: error: {e}", file=sys.stderr)
