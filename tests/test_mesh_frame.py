@@ -80,14 +80,20 @@ def test_fandisk_moved_and_scaled_gives_the_same_mesh():
     assert dq[0] <= 1e-6 and dq[1] <= 1e-6, dq
 
 
-@pytest.mark.parametrize("name, error", [("stanford-bunny", "OpenSurfaceError"), ("rocker-arm", "GenusError"),
-                                         ("cow", "NonManifoldSurfaceError")])
+@pytest.mark.parametrize("name, error", [("stanford-bunny", "OpenSurfaceError"), ("cow", "NonManifoldSurfaceError")])
 @pytest.mark.parametrize("scale, shift", [(1e-6, 0.0), (1e6, 0.0), (1.0, SHIFT)])
 def test_a_refused_bundled_surface_is_refused_alike_at_any_scale_and_place(name, error, scale, shift):
     v, f = _on_grid(name)
     with pytest.raises(meccano.MeccanoError) as e:
         meccano.check_surface(v * scale + shift, f)
     assert type(e.value).__name__ == error, e.value
+
+
+@pytest.mark.parametrize("scale, shift", [(1e-6, 0.0), (1e6, 0.0), (1.0, SHIFT)])
+def test_the_rocker_arm_is_a_valid_genus_one_solid_at_any_scale_and_place(scale, shift):
+    v, f = _on_grid("rocker-arm")
+    surf = meccano.check_surface(v * scale + shift, f)
+    assert surf.valid and surf.genus == 1
 
 
 def test_a_curved_torus_meshes_alike_with_its_automatic_polycube_moved_and_scaled():

@@ -115,7 +115,7 @@ def test_cli_meshes_a_torus_with_a_polycube_file_and_reports_it(tmp_path):
 def test_curved_solids_of_genus_two_and_three_mesh_valid_on_their_polycubes(cubes, genus):
     v, f, q = smoothed_polycube(cubes, n=3, iterations=20, scale=10.0)
     surf = meccano.check_surface(v, f, strict=False)
-    assert surf.report["genus"] == genus and all(d["kind"] == "genus" for d in surf.report["defects"])
+    assert surf.report["genus"] == genus and surf.valid
     res = meccano.mesh(v, f, polycube=Polycube(cubes, vertex_map=q), min_level=3)
     _, inverted = meccano.tet_quality(res.points, res.tets)
     assert not inverted.any() and res.report["polycube"]["genus"] == genus
@@ -129,8 +129,8 @@ def test_a_tube_along_a_trefoil_meshes_valid_on_its_polycube():
     assert knot_determinant(path) == 3  # a trefoil, not an unknotted ring
     cubes = knot_tube_cubes(path)
     v, f, q = smoothed_polycube(cubes, n=2, iterations=20, scale=5.0)
-    rep = meccano.check_surface(v, f, strict=False).report
-    assert rep["genus"] == 1 and [d["kind"] for d in rep["defects"]] == ["genus"]  # no self-intersection
+    rep = meccano.check_surface(v, f).report  # valid: in particular, the tube does not touch itself
+    assert rep["genus"] == 1
     res = meccano.mesh(v, f, polycube=Polycube(cubes, vertex_map=q), min_level=0)
     _, inverted = meccano.tet_quality(res.points, res.tets)
     assert not inverted.any() and res.report["polycube"]["cubes"] == len(cubes)

@@ -18,7 +18,7 @@ import meccano
 from meccano import MeccanoError
 from meccano.surface import (DisconnectedSurfaceError, GenusError, InvalidSurfaceDataError,
                              NonManifoldSurfaceError, OpenSurfaceError, SurfaceError,
-                             SurfaceReadError, check_surface, format_defects, read_surface,
+                             SurfaceReadError, check_surface, format_defects, format_report, read_surface,
                              read_surface_arrays, write_surface)
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "surfaces"
@@ -119,12 +119,15 @@ def test_cow_names_its_non_manifold_vertex():
     assert exc.value.report["euler_characteristic"] == 1
 
 
-def test_rocker_arm_is_genus_one():
+def test_rocker_arm_is_a_valid_solid_of_genus_one_that_the_cube_map_refuses():
+    surf = read_surface(ROCKER)  # genus > 0 is no defect: meccano mesh meshes it on a polycube
+    assert surf.valid and surf.genus == 1 and surf.report["defects"] == []
+    assert surf.report["boundary_edges"] == 0 and surf.report["euler_characteristic"] == 0
+    assert "VALID: closed, manifold, no self-intersections, genus 1" in format_report(surf.report)
     with pytest.raises(GenusError) as exc:
-        read_surface(ROCKER)
+        surf.require_genus_0("the cube map")
     assert exc.value.genus == 1
-    assert exc.value.report["boundary_edges"] == 0 and exc.value.report["euler_characteristic"] == 0
-    assert "genus 1" in str(exc.value) and "polycube" in str(exc.value)
+    assert "genus 1" in str(exc.value) and "polycube" in str(exc.value) and "rocker-arm" in str(exc.value)
 
 
 def test_spot_is_closed_genus0_after_merging():
@@ -251,11 +254,11 @@ def run_cli(*args):
 def test_check_exit_codes_and_json(tmp_path):
     ok = run_cli("check", FANDISK)
     assert ok.returncode == 0 and "VALID" in ok.stdout
-    # Genus 1 and nothing else: meshable with a polycube, so the check passes and says so.
+    # Genus 1 is no defect: meshable with a polycube, so the check passes and says so.
     handle = run_cli("check", ROCKER, "--json")
     assert handle.returncode == 0
     rep = json.loads(handle.stdout)
-    assert rep["genus"] == 1 and rep["defects"][0]["kind"] == "genus" and rep["meshable_with"] == "polycube"
+    assert rep["genus"] == 1 and rep["defects"] == [] and rep["valid"] and rep["meshable_with"] == "polycube"
     text = run_cli("check", ROCKER)
     assert text.returncode == 0 and "--polycube" in text.stdout
     # Other defects still fail: an open surface (one triangle).

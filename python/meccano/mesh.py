@@ -23,7 +23,7 @@ from . import _core
 from .options import mesh_options
 from .quality import quality_report, tet_quality
 from .polycube import PolycubeMapError, build_polycube, named
-from .surface import DEFAULT_MERGE_TOLERANCE, check_surface, surface_error
+from .surface import DEFAULT_MERGE_TOLERANCE, check_surface
 
 #: Default scale-free tolerance: d(T) <= DEFAULT_EPS_REL * (bounding-box diagonal)^3.
 DEFAULT_EPS_REL = 2e-7
@@ -105,22 +105,17 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     mesh_options(eps=eps, eps_rel=eps_rel, min_level=min_level, feature_ratio=feature_ratio, max_level=max_level,
                  max_sweeps=max_sweeps)
     t0 = time.perf_counter()
-    surf = check_surface(vertices, faces, merge_tolerance=merge_tolerance, fill_holes=fill_holes, strict=False)
+    surf = check_surface(vertices, faces, merge_tolerance=merge_tolerance, fill_holes=fill_holes)
     vertex_map = None
     automatic = False
     t_polycube = 0.0
-    if polycube is None and not surf.valid and all(d["kind"] == "genus" for d in surf.report["defects"]):
+    if polycube is None and surf.genus > 0:
         # Genus > 0 and no polycube: build one, or say why not.
         t1 = time.perf_counter()
         polycube, _ = build_polycube(surf.vertices, surf.faces)
         vertex_map, automatic = polycube.vertex_map, True
         t_polycube = time.perf_counter() - t1
-    elif polycube is None and not surf.valid:
-        raise surface_error(surf.report, surf.source)
     if polycube is not None and not automatic:
-        # A polycube meshes any genus; every other defect still stops the run.
-        if any(d["kind"] != "genus" for d in surf.report["defects"]):
-            raise surface_error(surf.report, surf.source)
         polycube.summary()  # named errors for bad cubes before any other work
         if polycube.vertex_map is not None:
             m = np.asarray(polycube.vertex_map, dtype=np.float64)

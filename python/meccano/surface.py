@@ -64,7 +64,8 @@ class SelfIntersectingSurfaceError(SurfaceError):
 
 
 class GenusError(SurfaceError):
-    """Genus > 0: the meccano must be a polycube rather than a single cube."""
+    """Genus > 0 where the cube meccano is needed (the cube map, ``meccano param``); not a
+    defect of the surface, which :func:`meccano.mesh` meshes on a polycube."""
 
     @property
     def genus(self) -> int:
@@ -88,7 +89,6 @@ _ERROR_OF_KIND = [
     ("boundary_loop", OpenSurfaceError),
     ("components", DisconnectedSurfaceError),
     ("self_intersection", SelfIntersectingSurfaceError),
-    ("genus", GenusError),
 ]
 
 _LABEL = {
@@ -103,7 +103,6 @@ _LABEL = {
     "boundary_loop": "open boundary loops (holes)",
     "components": "several connected components",
     "self_intersection": "self-intersecting triangle pairs",
-    "genus": "genus > 0",
 }
 
 
@@ -140,6 +139,14 @@ class Surface:
     @property
     def genus(self):
         return self.report["genus"]
+
+    def require_genus_0(self, what: str = "the cube meccano") -> None:
+        """Raises :class:`GenusError` for genus > 0, where ``what`` needs a single cube."""
+        g = self.genus
+        if g:
+            s = "" if g == 1 else "s"
+            raise GenusError(f"{self.source + ': ' if self.source else ''}genus {g} ({g} handle{s} or through-hole{s}): "
+                             f"{what} needs genus 0; meccano mesh meshes this solid on a polycube", self.report)
 
 
 def check_surface(vertices, faces, *, merge_tolerance: float = DEFAULT_MERGE_TOLERANCE,
@@ -285,7 +292,7 @@ def format_report(report: dict, title: str = "") -> str:
     """A readable intake report."""
     c = report["cleaning"]
     n_def = len(report["defects"])
-    verdict = ("VALID: closed, manifold, genus 0, no self-intersections" if n_def == 0
+    verdict = (f"VALID: closed, manifold, no self-intersections, genus {report.get('genus')}" if n_def == 0
                else f"NOT VALID for the meccano method ({n_def} defect{'s' if n_def != 1 else ''})")
     lines = [f"{title}: {verdict}" if title else verdict]
     lines.append(f"  input:        {report['input_vertices']} vertices, {report['input_faces']} triangles")

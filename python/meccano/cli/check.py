@@ -1,9 +1,9 @@
 """``meccano check SURFACE``: is this surface usable by the meccano method, and if not, why not.
 
 Exit status: 0 for a surface the mesher takes (after merging coincident vertices and, with
-``--fill-holes``, after filling): closed genus 0 (the cube meccano), or closed of genus > 0 with no
-other defect (a polycube meccano, ``meccano mesh --polycube``); 1 when the surface has other
-defects, 2 when it cannot be read.
+``--fill-holes``, after filling): closed, manifold, one piece, not self-intersecting; of genus 0
+it is meshed on the cube, of genus > 0 on a polycube (built automatically, or ``--polycube``);
+1 when the surface has defects, 2 when it cannot be read.
 The input is never modified; ``-o`` is written atomically and only for a valid result.
 """
 from __future__ import annotations
@@ -51,9 +51,8 @@ def run(args) -> int:
     surf = read_surface(args.surface, merge_tolerance=args.merge_tolerance, fill_holes=args.fill_holes,
                         self_intersections=not args.no_self_intersections, strict=False)
     written = None
-    # Genus > 0 and nothing else: the solid is meshed on a polycube instead of the cube.
-    polycube_only = bool(surf.report["defects"]) and all(d["kind"] == "genus" for d in surf.report["defects"])
-    meshable = "cube" if surf.valid else "polycube" if polycube_only else None
+    # Genus > 0: the solid is meshed on a polycube instead of the cube.
+    meshable = None if not surf.valid else "cube" if surf.genus == 0 else "polycube"
     if args.output:
         if meshable:
             write_surface(args.output, surf)
@@ -67,7 +66,7 @@ def run(args) -> int:
         print(format_report(surf.report, title=str(args.surface)))
         if surf.quads_split:
             print(f"  ({surf.quads_split} quads were split into triangles)")
-        if polycube_only:
+        if meshable == "polycube":
             print(f"genus {surf.report['genus']}: the solid can be meshed with a polycube meccano of genus "
                   f"{surf.report['genus']}, built automatically (meccano mesh {args.surface} -o OUT) or given "
                   f"(--polycube P.json)")

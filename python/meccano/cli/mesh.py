@@ -91,9 +91,6 @@ def run(args) -> int:
         res = mesh(v, f, **mesh_kwargs(args), progress=not args.quiet, polycube=pc)
     except SurfaceError as e:
         print(format_report(e.report, title=str(args.surface)), file=sys.stderr)
-        if e.report.get("genus"):
-            print(f"meccano mesh: a surface of genus {e.report['genus']} needs a polycube meccano: "
-                  f"meccano mesh {args.surface} --polycube P.json -o OUT", file=sys.stderr)
         # The report above lists the defects; the error line names the class, not the list again.
         hint = "; --fill-holes closes the holes" if isinstance(e, OpenSurfaceError) else ""
         print(f"meccano mesh: error: {args.surface} is not a valid surface for the meccano method "

@@ -74,6 +74,7 @@ def run(args) -> int:
     from ..param import cube_map, format_distortion_table, plot_unfolded
 
     surf = read_surface(args.surface, fill_holes=args.fill_holes)
+    surf.require_genus_0("the cube map (without --polycube)")
     v, f = surf.vertices, surf.faces
     t = time.perf_counter()
     cmap = cube_map(v, f, center=args.center, edge=args.edge)

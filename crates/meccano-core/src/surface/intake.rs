@@ -270,21 +270,6 @@ fn analyze(
             positions: first_vertex.iter().map(|&i| pos(i)).collect(),
         });
     }
-    if let Some(g) = report.genus.filter(|&g| g > 0) {
-        d.push(Defect {
-            kind: DefectKind::Genus,
-            message: format!(
-                "genus {g} ({g} handle{} or through-hole{}): the meccano of this solid must be a polycube; \
-                 a single cube needs genus 0",
-                if g == 1 { "" } else { "s" },
-                if g == 1 { "" } else { "s" }
-            ),
-            vertices: vec![],
-            faces: vec![],
-            positions: vec![],
-        });
-    }
-
     let surface = SurfaceMesh { v, f };
     report.signed_volume = surface.signed_volume();
     if opts.self_intersections {
@@ -362,8 +347,9 @@ mod tests {
     fn torus_is_reported_as_genus_one() {
         let (v, f) = torus(10, 7);
         let r = run(&v, &f).report;
+        // Genus > 0 is no defect: a polycube meccano meshes it.
         assert_eq!(r.genus, Some(1));
-        assert_eq!(kinds(&r), vec![DefectKind::Genus]);
+        assert!(r.is_valid(), "{:?}", r.defects);
     }
 
     #[test]

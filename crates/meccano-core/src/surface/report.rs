@@ -24,8 +24,6 @@ pub enum DefectKind {
     NonOrientable,
     /// More than one connected piece.
     Components,
-    /// Genus > 0 (handles / through-holes): a single cube cannot be the meccano.
-    Genus,
     /// Two triangles that cross or touch other than along a shared edge or vertex.
     SelfIntersection,
     /// A requested repair (hole filling) could not be carried out.
@@ -45,7 +43,6 @@ impl DefectKind {
             DefectKind::Boundary => "boundary_loop",
             DefectKind::NonOrientable => "non_orientable",
             DefectKind::Components => "components",
-            DefectKind::Genus => "genus",
             DefectKind::SelfIntersection => "self_intersection",
             DefectKind::RepairFailed => "repair_failed",
         }
@@ -103,7 +100,7 @@ pub struct FilledHole {
 }
 
 /// Everything intake found out about a surface. Valid for the meccano method iff `defects` is
-/// empty: closed, manifold, orientable, one component, genus 0, no self-intersection.
+/// empty: closed, manifold, orientable, one component, no self-intersection (any genus).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceReport {
     pub indices: IndexSpace,
@@ -160,7 +157,8 @@ impl SurfaceReport {
         }
     }
 
-    /// Closed, manifold, orientable, connected, genus 0, free of self-intersections.
+    /// Closed, manifold, orientable, connected, free of self-intersections: a solid meccano
+    /// meshes (of genus 0 on the cube, of any genus on a polycube).
     pub fn is_valid(&self) -> bool {
         self.defects.is_empty()
     }
