@@ -29,6 +29,11 @@ use faer::{Mat, Side};
 /// A free node with no path to a fixed node makes the system singular: that is an error
 /// (a disconnected piece of mesh), not a silent zero.
 pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point3], fixed: &[bool]) -> Result<Vec<Point3>> {
+    relocation_solved_by(points, tets, target, fixed, DIRECT_MAX_UNKNOWNS)
+}
+
+/// [`harmonic_relocation`] with the direct solver up to `direct_max` free nodes, CG above.
+fn relocation_solved_by(points: &[Point3], tets: &[[u32; 4]], target: &[Point3], fixed: &[bool], direct_max: usize) -> Result<Vec<Point3>> {
     let n = points.len();
     if target.len() != n || fixed.len() != n {
         return Err(MeccanoError::BadShape { what: "target and fixed", expected: format!("{n} rows"), got: format!("{} and {}", target.len(), fixed.len()) });
@@ -86,12 +91,7 @@ pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point
     for (s, &d) in degree.iter().enumerate() {
         trip.push(Triplet::new(s, s, d));
     }
-    let lap = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
-        .map_err(|e| MeccanoError::InvalidInput(format!("relocation system: {e:?}")))?;
-    let llt = lap
-        .sp_cholesky(Side::Lower)
-        .map_err(|e| MeccanoError::InvalidInput(format!("inner-node relocation: factorization failed ({e:?})")))?;
-    let u = llt.solve(&rhs);
+    let u = if m <= direct_max { solve_direct(m, &trip, &rhs)? } else { solve_cg(m, &trip, &degree, &rhs)? };
     for i in 0..n {
         if !fixed[i] {
             let s = slot[i] as usize;
@@ -102,6 +102,53 @@ pub fn harmonic_relocation(points: &[Point3], tets: &[[u32; 4]], target: &[Point
         return Err(MeccanoError::InvalidInput("inner-node relocation produced non-finite positions".into()));
     }
     Ok(out)
+}
+
+/// Above this many free nodes the Laplacian is solved by conjugate gradients: the Cholesky
+/// factor of a 3-D mesh Laplacian fills in as n^(4/3) (nefertiti, uniform level 19, 520k free
+/// nodes: 7.6 GB and 7 minutes on 2 cores), while each CG iteration costs one product.
+/// Below it the factorization is fast and exact.
+const DIRECT_MAX_UNKNOWNS: usize = 150_000;
+
+/// The system from its lower triangle (with the diagonal) by sparse Cholesky.
+fn solve_direct(m: usize, lower: &[Triplet<usize, usize, f64>], rhs: &Mat<f64>) -> Result<Mat<f64>> {
+    let lap = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, lower)
+        .map_err(|e| MeccanoError::InvalidInput(format!("relocation system: {e:?}")))?;
+    let llt = lap
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| MeccanoError::InvalidInput(format!("inner-node relocation: factorization failed ({e:?})")))?;
+    Ok(llt.solve(rhs))
+}
+
+/// The system from its lower triangle by conjugate gradients on the diagonally scaled matrix
+/// D^-1/2 L D^-1/2 (Jacobi preconditioning, which also absorbs the grading of the mesh's sizes),
+/// to a relative residual of 1e-10.
+fn solve_cg(m: usize, lower: &[Triplet<usize, usize, f64>], diag: &[f64], rhs: &Mat<f64>) -> Result<Mat<f64>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::matrix_free::conjugate_gradient::{conjugate_gradient, conjugate_gradient_scratch, CgParams};
+    use faer::matrix_free::{IdentityPrecond, InitialGuessStatus};
+    use faer::Par;
+    let s: Vec<f64> = diag.iter().map(|d| 1.0 / d.sqrt()).collect();
+    let mut full = Vec::with_capacity(2 * lower.len());
+    for t in lower {
+        let v = t.val * s[t.row] * s[t.col];
+        full.push(Triplet::new(t.row, t.col, v));
+        if t.row != t.col {
+            full.push(Triplet::new(t.col, t.row, v));
+        }
+    }
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &full)
+        .map_err(|e| MeccanoError::InvalidInput(format!("relocation system: {e:?}")))?;
+    let b = Mat::<f64>::from_fn(m, rhs.ncols(), |i, k| rhs[(i, k)] * s[i]);
+    let mut y = Mat::<f64>::zeros(m, rhs.ncols());
+    let id = IdentityPrecond { dim: m };
+    let par = Par::Seq; // deterministic: the mesh must not depend on the thread count
+    // MaybeNonZero with y = 0: faer 0.24 leaves the residual unset for a Zero initial guess.
+    let params = CgParams { initial_guess: InitialGuessStatus::MaybeNonZero, rel_tolerance: 1e-10, max_iters: 100_000, ..Default::default() };
+    let mut buf = MemBuffer::new(conjugate_gradient_scratch(id, a.as_ref(), rhs.ncols(), par));
+    conjugate_gradient(y.as_mut(), id, a.as_ref(), b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
+        .map_err(|e| MeccanoError::InvalidInput(format!("inner-node relocation: conjugate gradients failed ({e:?})")))?;
+    Ok(Mat::<f64>::from_fn(m, rhs.ncols(), |i, k| y[(i, k)] * s[i]))
 }
 
 /// The mesh's edges with their P1 stiffness weights w_ab = -K_ab (sorted, each once).
@@ -233,6 +280,17 @@ mod tests {
                 assert!(r < 0.5, "node {i} left the ball: r = {r}");
             }
         }
+    }
+
+    #[test]
+    fn conjugate_gradients_agree_with_the_factorization() {
+        let (pts, tets, fixed) = grid(7);
+        let target: Vec<Point3> = pts.iter().map(|&p| [p[0] + 0.2 * (3.0 * p[1]).sin(), p[1] * (1.0 + 0.3 * p[2]), p[2] - 0.1 * p[0] * p[0]]).collect();
+        let direct = relocation_solved_by(&pts, &tets, &target, &fixed, usize::MAX).unwrap();
+        let cg = relocation_solved_by(&pts, &tets, &target, &fixed, 0).unwrap();
+        let worst = direct.iter().zip(&cg).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0, f64::max);
+        assert!(worst < 1e-9, "CG differs from Cholesky by {worst}");
+        assert!(direct.iter().zip(&pts).any(|(a, p)| (a[0] - p[0]).abs() > 1e-3), "the test must move the inner nodes");
     }
 
     #[test]
