@@ -2,9 +2,9 @@
 mesh and of nefertiti's default mesh. Meshes with `meccano mesh`, runs the T-spline in this
 process, prints a table per model and, last, the bunny's key=value lines.
 
-usage: python benchmarks/bench_tspline.py [--workdir DIR] [--fit interpolate|least-squares]
+usage: python benchmarks/bench_tspline.py [--workdir DIR] [--fit interpolate|least-squares|faired]
 
-Each model runs with both fits; the last lines are the bunny's with --fit (default interpolate).
+Each model runs with every fit; the last lines are the bunny's with --fit (default interpolate).
 """
 from __future__ import annotations
 
@@ -65,7 +65,8 @@ def table(name, fit, tets, rep, wall):
           f"Gauss min {rep['min_scaled_jacobian_gauss']:.4f}; {rep['pct_sj_below_0.5']:.2f}% below 0.5")
     print(f"  negative elements {rep['negative_cells_before_repair']} -> {rep['negative_cells_after_refinement']} "
           f"(refinement) -> {rep['negative_cells']} (optimisation)")
-    print(f"  fit max {rep['fit_max_rel']:.5f} rms {rep['fit_rms_rel']:.6f} of the diagonal")
+    lam = f"; fairing weight {rep['fairing']:.3g}" if fit == "faired" else ""
+    print(f"  fit max {rep['fit_max_rel']:.5f} rms {rep['fit_rms_rel']:.6f} of the diagonal{lam}")
     print("  times " + ", ".join(f"{k} {v:.2f}" for k, v in rep["times"].items()))
 
 
@@ -83,7 +84,7 @@ def main():
     for name in ("nefertiti", "bunny"):
         path = mesh(name, workdir)
         tets = len(meshio.read(path).cells[0].data)
-        # The other fit first, so the default's figures end the output.
+        # The other fits first, so the chosen one's figures end the output.
         for fit in [f for f in FITS if f != args.fit] + [args.fit]:
             t = time.perf_counter()
             res = meccano.tspline(path, fit=fit)

@@ -133,6 +133,32 @@ def test_least_squares_fit_reproduces_an_affine_box_and_does_not_raise_the_node_
         meccano.tspline(X, parametric=P, tets=T, refine_fit=-1)
 
 
+def test_faired_fit_keeps_the_node_error_within_its_tolerance_and_affine_maps_exact():
+    P, T = kuhn_cube(3)
+    A = np.array([[40.0, 2.0, 0.0], [0.0, 10.0, 1.0], [0.5, 0.0, 30.0]])
+    X = P @ A.T + np.array([1000.0, -5.0, 3.0])
+    # The thin-plate fairing energy vanishes on affine maps: the box stays exact at any weight.
+    for lam in (0.0, 1e-2):
+        r = meccano.tspline(X, parametric=P, tets=T, fit="faired", fairing=lam)
+        assert r.report["fit"] == "faired" and r.report["fit_max_rel"] < 1e-12
+    # A curved map with moved inner nodes: the weight found by the search keeps the node error
+    # within the tolerance asked for, and a tighter tolerance gives a smaller weight.
+    rng = np.random.default_rng(3)
+    Pm = P.copy()
+    inner = np.all((P > 0) & (P < 1), axis=1)
+    Pm[inner] += rng.uniform(-0.04, 0.04, (inner.sum(), 3))
+    Xc = np.c_[P[:, 0] + 0.3 * np.sin(2 * P[:, 0]) + 0.2 * P[:, 1] ** 3, P[:, 1] + 0.3 * P[:, 2] ** 2, P[:, 2] * (1 + P[:, 0] ** 2)]
+    loose = meccano.tspline(Xc, parametric=Pm, tets=T, repair=False, fit="faired", fit_tolerance=(0.02, 0.01))
+    tight = meccano.tspline(Xc, parametric=Pm, tets=T, repair=False, fit="faired", fit_tolerance=(0.005, 0.002))
+    for r, (tmax, trms) in ((loose, (0.02, 0.01)), (tight, (0.005, 0.002))):
+        assert 0 < r.report["fairing"] and r.report["fit_max_rel"] <= tmax and r.report["fit_rms_rel"] <= trms
+    assert tight.report["fairing"] < loose.report["fairing"]
+    with pytest.raises(TSplineInputError, match="fairing"):
+        meccano.tspline(X, parametric=P, tets=T, fit="faired", fairing=-1)
+    with pytest.raises(TSplineInputError, match="fit_tolerance"):
+        meccano.tspline(X, parametric=P, tets=T, fit="faired", fit_tolerance=(0.01, 0))
+
+
 @pytest.fixture(scope="module")
 def spot(tmp_path_factory):
     """A bundled surface's meccano mesh (nefertiti at the default tolerance, 16k elements) written

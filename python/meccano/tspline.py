@@ -69,12 +69,12 @@ def read_meccano_mesh(path):
     return pts, cell_indices(path, tets, 4, error=TSplineInputError), par
 
 
-FITS = ("interpolate", "least-squares")
+FITS = ("interpolate", "least-squares", "faired")
 
 
 def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, max_rounds: int = 1,
             repair_below: float = 0.0, optimise_rounds: int = 10, fit: str = "interpolate",
-            refine_fit: float = 0.0) -> TSplineResult:
+            refine_fit: float = 0.0, fairing: float = 0.0, fit_tolerance=(0.01, 0.001)) -> TSplineResult:
     """The T-spline of a meccano mesh.
 
     mesh_or_path: a file written by ``meccano mesh`` (any meshio format with the 'parametric'
@@ -83,9 +83,13 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     repair: refine leaves whose elements have det J <= 0 at a Gauss point (at most
     ``max_rounds`` rounds; also those with centre scaled Jacobian below ``repair_below``), then
     optimise control points (at most ``optimise_rounds`` rounds) where refinement stops helping.
-    fit: "interpolate" (phi at each function's Greville point, the paper) or "least-squares"
+    fit: "interpolate" (phi at each function's Greville point, the paper), "least-squares"
     (the interpolation rows and one row per mesh node, solved by LSMR from the interpolant, so the
-    squared error summed over the nodes is at most the interpolant's).
+    squared error summed over the nodes is at most the interpolant's) or
+    "faired" (least squares over the interpolation points and the mesh nodes, each set's mean
+    squared error, plus ``fairing`` times the thin-plate energy of the control net; with
+    ``fairing=0`` the largest weight whose node errors stay within ``fit_tolerance`` = (max, RMS)
+    as fractions of the solid's bounding-box diagonal, found by a search).
     refine_fit: in the same rounds, also refine the leaves around mesh nodes whose fit error
     exceeds this fraction of the solid's bounding-box diagonal (0: off).
     Raises :class:`TSplineInputError` for a mesh without parametric coordinates and
@@ -98,9 +102,12 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     for name, v in (("max_rounds", max_rounds), ("optimise_rounds", optimise_rounds)):
         if int(v) != v or v < 0:
             raise TSplineInputError(f"{name} must be a whole number >= 0, got {v!r}")
-    for name, v in (("repair_below", repair_below), ("refine_fit", refine_fit)):
+    for name, v in (("repair_below", repair_below), ("refine_fit", refine_fit), ("fairing", fairing)):
         if not np.isfinite(v) or v < 0:
             raise TSplineInputError(f"{name} must be a finite number >= 0, got {v!r}")
+    tol = np.asarray(fit_tolerance, dtype=float).ravel()
+    if tol.shape != (2,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
+        raise TSplineInputError(f"fit_tolerance must be two numbers > 0 (max and RMS node error over the diagonal), got {fit_tolerance!r}")
     if isinstance(mesh_or_path, (str, Path)):
         points, tt, par = read_meccano_mesh(mesh_or_path)
     elif hasattr(mesh_or_path, "parametric") and hasattr(mesh_or_path, "tets"):
@@ -119,11 +126,13 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     t1 = time.perf_counter()
     d = _core.tspline_of_mesh(par, points, tt, repair=bool(repair), max_rounds=int(max_rounds),
                               repair_below=float(repair_below), optimise_rounds=int(optimise_rounds),
-                              fit=fit, refine_fit=float(refine_fit))
+                              fit=fit, refine_fit=float(refine_fit), fairing=float(fairing),
+                              fit_tolerance=(float(tol[0]), float(tol[1])))
     t_core = time.perf_counter() - t1
     report = _report(d)
     report["fit"] = fit
     report["refine_fit"] = float(refine_fit)
+    report["fairing"] = float(d["fairing"])
     report["times"] = {"read": t_read, **d["times"], "tspline": t_core}
     return TSplineResult(d, report, points, tt)
 

@@ -17,7 +17,7 @@ use pyo3::types::PyDict;
 /// anchor_control #A x 3), the leaves (leaf_box, leaf_level), the fit error at each node and
 /// the statistics.
 #[pyfunction(name = "tspline_of_mesh")]
-#[pyo3(signature = (parametric, points_, tets, repair=true, max_rounds=1, repair_below=0.0, optimise_rounds=10, fit="interpolate", refine_fit=0.0))]
+#[pyo3(signature = (parametric, points_, tets, repair=true, max_rounds=1, repair_below=0.0, optimise_rounds=10, fit="interpolate", refine_fit=0.0, fairing=0.0, fit_tolerance=(0.01, 0.001)))]
 #[allow(clippy::too_many_arguments)]
 fn tspline_of_mesh_py<'py>(
     py: Python<'py>,
@@ -30,16 +30,19 @@ fn tspline_of_mesh_py<'py>(
     optimise_rounds: usize,
     fit: &str,
     refine_fit: f64,
+    fairing: f64,
+    fit_tolerance: (f64, f64),
 ) -> PyResult<Bound<'py, PyDict>> {
     let fit = match fit {
         "interpolate" => Fit::Interpolate,
         "least-squares" => Fit::LeastSquares,
-        other => return Err(pyo3::exceptions::PyValueError::new_err(format!("fit must be 'interpolate' or 'least-squares', got {other:?}"))),
+        "faired" => Fit::Faired,
+        other => return Err(pyo3::exceptions::PyValueError::new_err(format!("fit must be 'interpolate', 'least-squares' or 'faired', got {other:?}"))),
     };
     let x = points(&points_, "points")?;
     let u = points(&parametric, "parametric coordinates")?;
     let t = indices::<4>(&tets, "tetrahedron", x.len())?;
-    let opts = Options { max_rounds, repair_below, optimise_rounds, repair, fit, refine_fit };
+    let opts = Options { max_rounds, repair_below, optimise_rounds, repair, fit, refine_fit, fairing, fit_tolerance };
     let (vol, out) = py
         .detach(|| {
             let vol = MeccanoVolume::new(&u, &x, &t)?;
@@ -102,6 +105,7 @@ fn tspline_of_mesh_py<'py>(
     d.set_item("negative_after", out.negative_after)?;
     d.set_item("optimised_functions", out.optimised_functions)?;
     d.set_item("residual", out.residual)?;
+    d.set_item("fairing", out.fairing)?;
     let rounds = pyo3::types::PyList::empty(py);
     for r in &out.rounds {
         let rd = PyDict::new(py);

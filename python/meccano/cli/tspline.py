@@ -25,9 +25,15 @@ def add_parser(sub):
     p.add_argument("--max-rounds", type=int, default=1, help="refinement rounds at most (default 1)")
     p.add_argument("--repair-below", type=float, default=0.0, metavar="SJ",
                    help="also refine cells whose centre scaled Jacobian is below SJ (default 0: only non-positive)")
-    p.add_argument("--fit", choices=("interpolate", "least-squares"), default="interpolate",
-                   help="control points interpolating the volume map at the Greville points (default, the paper), or "
-                        "least squares over those points and the mesh nodes")
+    p.add_argument("--fit", choices=("interpolate", "least-squares", "faired"), default="interpolate",
+                   help="control points interpolating the volume map at the Greville points (default, the paper), "
+                        "least squares over those points and the mesh nodes, or that least squares plus a thin-plate "
+                        "fairing of the control net")
+    p.add_argument("--fairing", type=float, default=0.0, metavar="LAMBDA",
+                   help="--fit faired: the fairing energy's weight (default 0: the largest that keeps the node errors "
+                        "within --fit-tolerance)")
+    p.add_argument("--fit-tolerance", type=float, nargs=2, default=(0.01, 0.001), metavar=("MAX", "RMS"),
+                   help="--fit faired: bounds on the node error as fractions of the solid's diagonal (default 0.01 0.001)")
     p.add_argument("--refine-fit", type=float, default=0.0, metavar="REL",
                    help="also refine cells around mesh nodes whose fit error exceeds REL times the solid's diagonal, "
                         "in the same rounds (default 0: off)")
@@ -37,14 +43,15 @@ def add_parser(sub):
 def run(args) -> int:
     from ..tspline import TSplineInputError
 
-    for name, v in (("--max-rounds", args.max_rounds), ("--repair-below", args.repair_below), ("--refine-fit", args.refine_fit)):
+    for name, v in (("--max-rounds", args.max_rounds), ("--repair-below", args.repair_below), ("--refine-fit", args.refine_fit),
+                    ("--fairing", args.fairing)):
         if not 0 <= v < float("inf"):
             raise TSplineInputError(f"{name} must be >= 0 and finite, got {v}")
     for out in (args.output, args.npz, args.report, args.png):
         if out:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
     res = tspline(args.mesh, repair=not args.no_repair, max_rounds=args.max_rounds, repair_below=args.repair_below,
-                  fit=args.fit, refine_fit=args.refine_fit)
+                  fit=args.fit, refine_fit=args.refine_fit, fairing=args.fairing, fit_tolerance=tuple(args.fit_tolerance))
     rep = res.report
     write_bezier_vtu(args.output, res)
     if args.npz:
@@ -57,7 +64,8 @@ def run(args) -> int:
     print(f"negative elements: {rep['negative_cells_before_repair']} before repair, "
           f"{rep['negative_cells_after_refinement']} after refinement, {rep['negative_cells']} after optimisation")
     print(f"fit at the mesh nodes: max {rep['fit_max_abs']:.4g} ({100 * rep['fit_max_rel']:.3f}% of the diagonal), "
-          f"RMS {rep['fit_rms_abs']:.4g} ({100 * rep['fit_rms_rel']:.4f}%)")
+          f"RMS {rep['fit_rms_abs']:.4g} ({100 * rep['fit_rms_rel']:.4f}%)"
+          + (f"; fairing weight {rep['fairing']:.3g}" if args.fit == "faired" else ""))
     print("stage times (s): " + ", ".join(f"{k} {x:.2f}" for k, x in rep["times"].items()))
     if args.report:
         atomic_output(args.report, lambda tmp: open(tmp, "w").write(json.dumps(rep, indent=1)))

@@ -91,7 +91,24 @@ pub fn leaf_functions(tm: &TMesh, leaves: &[usize], knots: &[KnotVectors]) -> Ve
 /// The rational basis at x: (anchor, R_a(x)) for the functions in `candidates` that do not
 /// vanish there (candidates must hold every function whose support holds x).
 pub fn rational_basis(knots: &[KnotVectors], candidates: &[u32], x: [f64; 3]) -> Vec<(u32, f64)> {
-    let mut out: Vec<(u32, f64)> = candidates.iter().map(|&a| (a, blend(&knots[a as usize], x))).filter(|&(_, b)| b != 0.0).collect();
+    // Candidates share few knot vectors per axis: each distinct one is evaluated once.
+    let mut seen: [Vec<([f64; 5], f64)>; 3] = Default::default();
+    let mut factor = |d: usize, t: &[f64; 5]| -> f64 {
+        if let Some(&(_, v)) = seen[d].iter().find(|(k, _)| k == t) {
+            return v;
+        }
+        let v = bspline(t, x[d]).0;
+        seen[d].push((*t, v));
+        v
+    };
+    let mut out: Vec<(u32, f64)> = candidates
+        .iter()
+        .filter_map(|&a| {
+            let kv = &knots[a as usize];
+            let b = factor(0, &kv[0]) * factor(1, &kv[1]) * factor(2, &kv[2]);
+            (b != 0.0).then_some((a, b))
+        })
+        .collect();
     let sum: f64 = out.iter().map(|&(_, b)| b).sum();
     for r in &mut out {
         r.1 /= sum;

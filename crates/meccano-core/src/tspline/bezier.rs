@@ -117,26 +117,37 @@ pub fn extract(tm: &TMesh, leaves: &[usize], knots: &[KnotVectors], leaf_funcs: 
                 })
                 .collect();
             // The 1-D rows of each function on each interval of each axis, computed once per leaf
-            // (None where the function's support misses the interval).
-            let rows1d: Vec<[Vec<Option<[f64; 4]>>; 3]> = funcs
-                .iter()
-                .map(|&a| {
-                    let kv = &knots[a as usize];
-                    std::array::from_fn(|d| {
-                        cuts[d].windows(2).map(|w| (kv[d][0] < w[1] && kv[d][4] > w[0]).then(|| extract_1d(&kv[d], w[0], w[1], &inv))).collect()
-                    })
-                })
-                .collect();
-            let mut out = Vec::new();
-            for k in 0..cuts[2].len() - 1 {
-                for j in 0..cuts[1].len() - 1 {
-                    for i in 0..cuts[0].len() - 1 {
+            // in one flat table (None where the function's support misses the interval).
+            let n = [cuts[0].len() - 1, cuts[1].len() - 1, cuts[2].len() - 1];
+            let off = [0, n[0], n[0] + n[1]];
+            let stride = n[0] + n[1] + n[2];
+            let mut rows1d: Vec<Option<[f64; 4]>> = Vec::with_capacity(funcs.len() * stride);
+            // Few distinct knot vectors per axis on a leaf (4 on a uniform region): each one's
+            // rows are computed once.
+            let mut seen: [Vec<([f64; 5], usize)>; 3] = Default::default();
+            for &a in funcs {
+                let kv = &knots[a as usize];
+                for d in 0..3 {
+                    let at = rows1d.len();
+                    if let Some(&(_, from)) = seen[d].iter().find(|(k, _)| *k == kv[d]) {
+                        rows1d.extend_from_within(from..from + n[d]);
+                    } else {
+                        seen[d].push((kv[d], at));
+                        rows1d.extend(cuts[d].windows(2).map(|w| (kv[d][0] < w[1] && kv[d][4] > w[0]).then(|| extract_1d(&kv[d], w[0], w[1], &inv))));
+                    }
+                }
+            }
+            let mut out = Vec::with_capacity(n[0] * n[1] * n[2]);
+            for k in 0..n[2] {
+                for j in 0..n[1] {
+                    for i in 0..n[0] {
                         let elo = [cuts[0][i], cuts[1][j], cuts[2][k]];
                         let ehi = [cuts[0][i + 1], cuts[1][j + 1], cuts[2][k + 1]];
-                        let mut ef = Vec::new();
-                        let mut rows = Vec::new();
+                        let mut ef = Vec::with_capacity(funcs.len());
+                        let mut rows = Vec::with_capacity(funcs.len());
                         for (f, &a) in funcs.iter().enumerate() {
-                            if let (Some(cu), Some(cv), Some(cw)) = (rows1d[f][0][i], rows1d[f][1][j], rows1d[f][2][k]) {
+                            let r = &rows1d[f * stride..(f + 1) * stride];
+                            if let (Some(cu), Some(cv), Some(cw)) = (r[off[0] + i], r[off[1] + j], r[off[2] + k]) {
                                 ef.push(a);
                                 rows.push([cu, cv, cw]);
                             }
@@ -159,27 +170,27 @@ pub struct BezierCell {
 
 /// The Bezier points and weights of an element for control points `control` (one per anchor).
 pub fn bezier_cell(e: &Element, control: &[Point3]) -> BezierCell {
-    let mut hp = [[0.0; 3]; 64];
-    let mut w = [0.0; 64];
+    // Homogeneous (w P, w) in one 4-vector per Bezier point, so the inner update vectorises.
+    let mut hp = [[0.0f64; 4]; 64];
     for (r, &a) in e.funcs.iter().enumerate() {
         let p = control[a as usize];
+        let p4 = [p[0], p[1], p[2], 1.0];
         let [cu, cv, cw] = e.rows[r];
         for k in 0..4 {
             for j in 0..4 {
                 let f = cv[j] * cw[k];
                 for i in 0..4 {
                     let c = cu[i] * f;
-                    let n = i + 4 * j + 16 * k;
-                    w[n] += c;
-                    hp[n][0] += c * p[0];
-                    hp[n][1] += c * p[1];
-                    hp[n][2] += c * p[2];
+                    let h = &mut hp[i + 4 * j + 16 * k];
+                    for q in 0..4 {
+                        h[q] += c * p4[q];
+                    }
                 }
             }
         }
     }
-    let points = std::array::from_fn(|k| [hp[k][0] / w[k], hp[k][1] / w[k], hp[k][2] / w[k]]);
-    BezierCell { points, weights: w }
+    let points = std::array::from_fn(|k| [hp[k][0] / hp[k][3], hp[k][1] / hp[k][3], hp[k][2] / hp[k][3]]);
+    BezierCell { points, weights: std::array::from_fn(|k| hp[k][3]) }
 }
 
 impl BezierCell {

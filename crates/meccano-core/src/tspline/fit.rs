@@ -47,8 +47,10 @@ pub fn solve(rows: &Rows, rhs: &[Point3]) -> Result<(Vec<Point3>, f64)> {
     {
         let par = Par::rayon(0);
         let id = IdentityPrecond { dim: n };
-        let params = BicgParams { rel_tolerance: 1e-14, max_iters: 400, ..Default::default() };
-        let mut x = Mat::<f64>::zeros(n, 3);
+        // Started from x = B (the quasi-interpolant P_a = phi(g_a), close to the interpolant as
+        // the collocation matrix is close to the identity on smooth data).
+        let params = BicgParams { initial_guess: InitialGuessStatus::MaybeNonZero, rel_tolerance: 1e-14, max_iters: 400, ..Default::default() };
+        let mut x = b.clone();
         let mut buf = MemBuffer::new(bicgstab_scratch(id, id, a.as_ref(), 3, par));
         let ok = bicgstab(x.as_mut(), id, id, a.as_ref(), b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf)).is_ok();
         let worst = worst_of(&residual(&x));
@@ -86,8 +88,9 @@ pub fn solve(rows: &Rows, rhs: &[Point3]) -> Result<(Vec<Point3>, f64)> {
 /// Least squares: X minimising |A X - B|_2 per coordinate (A by rows, more rows than columns,
 /// `ncols` unknowns), by faer's LSMR started from `x0` (the interpolant). Returns X and
 /// |A^T (A X - B)| relative to |A^T (A x0 - B)| (the normal-equations residual LSMR reduces).
-/// Unknowns with `fixed[a]` keep their value from `x0` (`fixed` empty: none fixed).
-pub fn least_squares(rows: &Rows, rhs: &[Point3], ncols: usize, x0: &[Point3], fixed: &[bool]) -> Result<(Vec<Point3>, f64)> {
+/// Unknowns with `fixed[a]` keep their value from `x0` (`fixed` empty: none fixed). LSMR stops at
+/// `tol` of the normal-equations residual.
+pub fn least_squares(rows: &Rows, rhs: &[Point3], ncols: usize, x0: &[Point3], fixed: &[bool], tol: f64) -> Result<(Vec<Point3>, f64)> {
     let m = rows.len();
     let triplets: Vec<Triplet<usize, usize, f64>> =
         rows.iter().enumerate().flat_map(|(r, row)| row.iter().map(move |&(c, v)| Triplet::new(r, c as usize, v))).collect();
@@ -123,7 +126,7 @@ pub fn least_squares(rows: &Rows, rhs: &[Point3], ncols: usize, x0: &[Point3], f
     let id = IdentityPrecond { dim: ncols };
     // 1e-3 of the normal-equations residual: on the bunny's 45k functions, 53 iterations, and
     // the fit at the nodes agrees with a 1e-10 solve to 4 digits (measured).
-    let params = LsmrParams { initial_guess: InitialGuessStatus::Zero, rel_tolerance: 1e-3, max_iters: 1000, ..Default::default() };
+    let params = LsmrParams { initial_guess: InitialGuessStatus::Zero, rel_tolerance: tol, max_iters: 4000, ..Default::default() };
     // faer 0.24's lsmr_scratch undercounts the m x k temporaries of a tall system; add them.
     let tall = faer::linalg::temp_mat_scratch::<f64>(m, 3);
     let mut buf = MemBuffer::new(StackReq::all_of(&[lsmr_scratch(id, ad.as_ref(), 3, par), tall, tall, tall, tall]));

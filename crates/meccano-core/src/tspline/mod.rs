@@ -20,6 +20,7 @@
 pub mod anchors;
 pub mod basis;
 pub mod bezier;
+pub mod fairing;
 pub mod fit;
 pub mod jacobian;
 pub mod repair;
@@ -239,7 +240,7 @@ impl TSpline {
         let (res, mut rows) = self.interpolate_rows(target)?;
         rows.extend(self.collocation(nodes));
         let rhs: Vec<Point3> = target.iter().chain(at_nodes).copied().collect();
-        let (p, lsq) = fit::least_squares(&rows, &rhs, self.anchors.len(), &self.control, &[])?;
+        let (p, lsq) = fit::least_squares(&rows, &rhs, self.anchors.len(), &self.control, &[], 1e-3)?;
         self.control = p;
         Ok((res, lsq))
     }
@@ -249,9 +250,29 @@ impl TSpline {
         let mut rows = self.collocation(&self.interpolation_points());
         rows.extend(self.collocation(nodes));
         let rhs: Vec<Point3> = target.iter().chain(at_nodes).copied().collect();
-        let (p, lsq) = fit::least_squares(&rows, &rhs, self.anchors.len(), &self.control, fixed)?;
+        let (p, lsq) = fit::least_squares(&rows, &rhs, self.anchors.len(), &self.control, fixed, 1e-3)?;
         self.control = p;
         Ok(lsq)
+    }
+
+    /// The faired fit: control points minimising sum_g sum_i w_gi^2 |S(u_gi) - x_gi|^2 +
+    /// lambda E(P) over data sets g (rows of the collocation matrix at points u_gi, values x_gi,
+    /// row weights w_gi), E the thin-plate fairing energy of the control net ([`fairing`]). LSMR
+    /// from `x0` to `tol` of the normal-equations residual, the control points with `fixed[a]`
+    /// held; returns its relative residual.
+    pub fn fit_faired(&mut self, data: &[(&fit::Rows, &[Point3], &[f64])], lambda: f64, x0: &[Point3], fixed: &[bool], tol: f64) -> Result<f64> {
+        let mut rows: fit::Rows = Vec::new();
+        let mut rhs: Vec<Point3> = Vec::new();
+        for (r, at, w) in data {
+            rows.extend(r.iter().zip(w.iter()).map(|(r, &w)| r.iter().map(|&(a, v)| (a, w * v)).collect::<Vec<_>>()));
+            rhs.extend(at.iter().zip(w.iter()).map(|(x, &w)| x.map(|v| w * v)));
+        }
+        let fair = fairing::thin_plate_rows(&self.knots, lambda.sqrt());
+        rhs.extend(std::iter::repeat_n([0.0; 3], fair.len()));
+        rows.extend(fair);
+        let (p, res) = fit::least_squares(&rows, &rhs, self.anchors.len(), x0, fixed, tol)?;
+        self.control = p;
+        Ok(res)
     }
 
     /// Bezier elements with their extraction operators.

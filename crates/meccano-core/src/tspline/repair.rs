@@ -16,7 +16,7 @@ use super::tmesh::{Side, TMesh, GRID, MAX_LEVEL};
 use super::volume_map::VolumeMap;
 use super::{phi_at_interpolation_points, MeccanoVolume, TSpline};
 use crate::error::Result;
-use crate::geometry::{bbox_diagonal, sub, Point3};
+use crate::geometry::{bbox_diagonal, dot, sub, Point3};
 use rayon::prelude::*;
 use std::collections::HashSet;
 use std::time::Instant;
@@ -38,6 +38,12 @@ pub struct Options {
     /// Leaves around a mesh node whose fit error exceeds this fraction of the solid's
     /// bounding-box diagonal are refined too, in the same rounds (0: off).
     pub refine_fit: f64,
+    /// The faired fit's weight lambda of the fairing energy (0: the largest that keeps the
+    /// node errors within `fit_tolerance`, found by a search).
+    pub fairing: f64,
+    /// The faired fit's bounds on the node error, max and RMS, as fractions of the solid's
+    /// bounding-box diagonal.
+    pub fit_tolerance: (f64, f64),
 }
 
 /// The fit of the control points.
@@ -47,11 +53,13 @@ pub enum Fit {
     Interpolate,
     /// Least squares over the interpolation points and the mesh nodes.
     LeastSquares,
+    /// Least squares over the mesh nodes plus lambda times the control net's fairing energy.
+    Faired,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { max_rounds: 1, repair_below: 0.0, optimise_rounds: 10, repair: true, fit: Fit::Interpolate, refine_fit: 0.0 }
+        Options { max_rounds: 1, repair_below: 0.0, optimise_rounds: 10, repair: true, fit: Fit::Interpolate, refine_fit: 0.0, fairing: 0.0, fit_tolerance: (0.01, 0.001) }
     }
 }
 
@@ -92,6 +100,8 @@ pub struct Outcome {
     /// Functions whose control points the optimisation replaced.
     pub optimised_functions: usize,
     pub residual: f64,
+    /// The faired fit's lambda (0 for the other fits).
+    pub fairing: f64,
     /// |S(x_n) - phi(x_n)| at each mesh node.
     pub node_errors: Vec<f64>,
     pub diagonal: f64,
@@ -241,6 +251,107 @@ fn recompute(elements: &[Element], control: &[Point3], touched: &[u32]) -> Vec<(
         .collect()
 }
 
+/// Largest and RMS node error |S(u_n) - x_n| from the nodes' collocation rows.
+fn row_errors(rows: &super::fit::Rows, control: &[Point3], at: &[Point3]) -> (f64, f64) {
+    let e: Vec<f64> = rows
+        .par_iter()
+        .zip(at.par_iter())
+        .map(|(r, x)| {
+            let mut y = [0.0; 3];
+            for &(a, v) in r {
+                for d in 0..3 {
+                    y[d] += v * control[a as usize][d];
+                }
+            }
+            let d = sub(y, *x);
+            dot(d, d)
+        })
+        .collect();
+    let max = e.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
+    let rms = (e.iter().sum::<f64>() / e.len().max(1) as f64).sqrt();
+    (max, rms)
+}
+
+/// Row weights of the faired fit's two data sets, the mesh nodes and the interpolation points:
+/// 1 / sqrt(rows in the set), so that each set enters as its mean squared error and the
+/// objective does not depend on the mesh's size. (Weighing each row by its share of the
+/// parametric volume instead, so that the fairing smooths at one scale everywhere, was measured
+/// worse: on nefertiti, at the same node error, 3-4x the negative elements.)
+fn faired_weights(ts: &TSpline, vol: &MeccanoVolume) -> (Vec<f64>, Vec<f64>) {
+    let w = |n: usize| vec![(1.0 / n.max(1) as f64).sqrt(); n];
+    (w(vol.unit.len()), w(ts.anchors.len()))
+}
+
+/// LSMR tolerance of the faired fit.
+/// (1e-3 of the normal-equations residual: on nefertiti the node errors and the scaled
+/// Jacobians agree with a 1e-6 solve to 3 digits, in half the time; measured.)
+const FAIRED_TOL: f64 = 1e-3;
+
+/// The faired fit from the current control points (the interpolant). With `lambda` > 0 that
+/// weight; else the search: the largest lambda (a factor 10 apart, then halving the exponent's
+/// step twice) whose node errors stay within `opts.fit_tolerance` of the diagonal, each fit
+/// started from the last. Returns the lambda used.
+fn faired_fit(ts: &mut TSpline, vol: &MeccanoVolume, target: &[Point3], opts: &Options, diagonal: f64, lambda: f64) -> Result<f64> {
+    let rows = ts.collocation(&vol.unit);
+    let gpts = ts.interpolation_points();
+    let grows = ts.collocation(&gpts);
+    let (wn, wg) = faired_weights(ts, vol);
+    let data: Vec<(&super::fit::Rows, &[Point3], &[f64])> = vec![(&rows, &vol.physical[..], &wn[..]), (&grows, target, &wg[..])];
+    let x0 = ts.control.clone();
+    if lambda > 0.0 {
+        ts.fit_faired(&data, lambda, &x0, &[], FAIRED_TOL)?;
+        return Ok(lambda);
+    }
+    let (tmax, trms) = (opts.fit_tolerance.0 * diagonal, opts.fit_tolerance.1 * diagonal);
+    let try_fit = |ts: &mut TSpline, l: f64, from: &[Point3]| -> Result<(bool, Vec<Point3>)> {
+        ts.fit_faired(&data, l, from, &[], FAIRED_TOL)?;
+        let (m, r) = row_errors(&rows, &ts.control, &vol.physical);
+        Ok((m <= tmax && r <= trms, ts.control.clone()))
+    };
+    let mut good: Option<(f64, Vec<Point3>)> = None;
+    let mut bad: Option<f64> = None;
+    // The start only sets the search's cost, not its result (on nefertiti and the bunny the
+    // weight found is 3e-8 and 1e-9).
+    let mut exp = -8.0f64;
+    let mut from = x0.clone();
+    for _ in 0..12 {
+        let (ok, p) = try_fit(ts, 10f64.powf(exp), &from)?;
+        if ok {
+            good = Some((exp, p.clone()));
+            from = p;
+            if bad.is_some() {
+                break;
+            }
+            exp += 1.0;
+        } else {
+            bad = Some(exp);
+            if good.is_some() {
+                break;
+            }
+            exp -= 1.0;
+        }
+    }
+    let Some((mut lo, mut best)) = good else {
+        // Not even a light fairing keeps the errors in bounds: the interpolant stays.
+        ts.control = x0;
+        return Ok(0.0);
+    };
+    if let Some(mut hi) = bad.filter(|&b| b > lo) {
+        for _ in 0..2 {
+            let mid = 0.5 * (lo + hi);
+            let (ok, p) = try_fit(ts, 10f64.powf(mid), &best)?;
+            if ok {
+                lo = mid;
+                best = p;
+            } else {
+                hi = mid;
+            }
+        }
+    }
+    ts.control = best;
+    Ok(10f64.powf(lo))
+}
+
 /// The T-spline of a meccano mesh (see the module doc).
 pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
     let mut t = [0.0f64; 7];
@@ -252,6 +363,7 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
     let mut rounds = Vec::new();
     let max_rounds = if opts.repair { opts.max_rounds } else { 0 };
     let (mut ts, mut elements, mut cells, mut jac, mut residual, mut target);
+    let mut lambda = opts.fairing;
     let mut previous: Option<(TSpline, Vec<Element>, Vec<BezierCell>, Vec<CellJacobian>, f64, Vec<Point3>)> = None;
     loop {
         let start = Instant::now();
@@ -263,6 +375,11 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
         residual = match opts.fit {
             Fit::Interpolate => ts.interpolate(&target)?,
             Fit::LeastSquares => ts.fit_least_squares(&target, &vol.unit, &vol.physical)?.0,
+            Fit::Faired => {
+                let r = ts.interpolate(&target)?;
+                lambda = faired_fit(&mut ts, vol, &target, opts, diagonal, lambda)?;
+                r
+            }
         };
         t[2] += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
@@ -332,14 +449,26 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
         let fitted = ts.control.clone();
         let mut set: HashSet<u32> = HashSet::new();
         quasi_interpolate(&mut ts, &map, &elements, &mut cells, &mut jac, &elems_of, &mut set, opts.optimise_rounds);
-        if opts.fit == Fit::LeastSquares && !set.is_empty() {
+        if opts.fit != Fit::Interpolate && !set.is_empty() {
             // The quasi-interpolant gives up the fit around the functions it replaced: the other
             // control points are fitted again by least squares with those held. Where that makes
             // an element negative again, its functions go back to their values before the
             // re-fit (at worst all of them: the quasi-interpolated state).
             let before = ts.control.clone();
             let fixed: Vec<bool> = (0..ts.anchors.len() as u32).map(|a| set.contains(&a)).collect();
-            ts.refit_least_squares(&target, &vol.unit, &vol.physical, &fixed)?;
+            match opts.fit {
+                Fit::Faired => {
+                    let rows = ts.collocation(&vol.unit);
+                    let gpts = ts.interpolation_points();
+                    let grows = ts.collocation(&gpts);
+                    let (wn, wg) = faired_weights(&ts, vol);
+                    let x0 = ts.control.clone();
+                    ts.fit_faired(&[(&rows, &vol.physical[..], &wn[..]), (&grows, &target[..], &wg[..])], lambda, &x0, &fixed, FAIRED_TOL)?;
+                }
+                _ => {
+                    ts.refit_least_squares(&target, &vol.unit, &vol.physical, &fixed)?;
+                }
+            }
             let mut touched: Vec<u32> = (0..elements.len() as u32).collect();
             loop {
                 let updated = recompute(&elements, &ts.control, &touched);
@@ -410,6 +539,7 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
         negative_after,
         optimised_functions: optimised.len(),
         residual,
+        fairing: if opts.fit == Fit::Faired { lambda } else { 0.0 },
         node_errors,
         diagonal,
         times: names.iter().copied().zip(t).collect(),
