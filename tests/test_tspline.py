@@ -110,6 +110,16 @@ def test_an_affine_box_is_reproduced_exactly():
     assert r.report["negative_cells"] == 0 and np.ptp(sj) < 1e-12
 
 
+def curved_map_with_moved_nodes(P):
+    """A curved map of the Kuhn cube's nodes P, and P with the inner nodes moved off the anchors."""
+    rng = np.random.default_rng(3)
+    Pm = P.copy()
+    inner = np.all((P > 0) & (P < 1), axis=1)
+    Pm[inner] += rng.uniform(-0.04, 0.04, (inner.sum(), 3))
+    Xc = np.c_[P[:, 0] + 0.3 * np.sin(2 * P[:, 0]) + 0.2 * P[:, 1] ** 3, P[:, 1] + 0.3 * P[:, 2] ** 2, P[:, 2] * (1 + P[:, 0] ** 2)]
+    return Xc, Pm
+
+
 def test_least_squares_fit_reproduces_an_affine_box_and_does_not_raise_the_node_residual():
     P, T = kuhn_cube(3)
     A = np.array([[40.0, 2.0, 0.0], [0.0, 10.0, 1.0], [0.5, 0.0, 30.0]])
@@ -118,11 +128,7 @@ def test_least_squares_fit_reproduces_an_affine_box_and_does_not_raise_the_node_
     assert r.report["fit"] == "least-squares" and r.report["fit_max_rel"] < 1e-12
     # A curved map with moved inner nodes (off the anchors): least squares over the interpolation
     # rows and the nodes, started from the interpolant, never has a larger squared node residual.
-    rng = np.random.default_rng(3)
-    Pm = P.copy()
-    inner = np.all((P > 0) & (P < 1), axis=1)
-    Pm[inner] += rng.uniform(-0.04, 0.04, (inner.sum(), 3))
-    Xc = np.c_[P[:, 0] + 0.3 * np.sin(2 * P[:, 0]) + 0.2 * P[:, 1] ** 3, P[:, 1] + 0.3 * P[:, 2] ** 2, P[:, 2] * (1 + P[:, 0] ** 2)]
+    Xc, Pm = curved_map_with_moved_nodes(P)
     ri = meccano.tspline(Xc, parametric=Pm, tets=T, repair=False)
     rl = meccano.tspline(Xc, parametric=Pm, tets=T, repair=False, fit="least-squares")
     assert rl.report["cells"] == ri.report["cells"]
@@ -143,11 +149,7 @@ def test_faired_fit_keeps_the_node_error_within_its_tolerance_and_affine_maps_ex
         assert r.report["fit"] == "faired" and r.report["fit_max_rel"] < 1e-12
     # A curved map with moved inner nodes: the weight found by the search keeps the node error
     # within the tolerance asked for, and a tighter tolerance gives a smaller weight.
-    rng = np.random.default_rng(3)
-    Pm = P.copy()
-    inner = np.all((P > 0) & (P < 1), axis=1)
-    Pm[inner] += rng.uniform(-0.04, 0.04, (inner.sum(), 3))
-    Xc = np.c_[P[:, 0] + 0.3 * np.sin(2 * P[:, 0]) + 0.2 * P[:, 1] ** 3, P[:, 1] + 0.3 * P[:, 2] ** 2, P[:, 2] * (1 + P[:, 0] ** 2)]
+    Xc, Pm = curved_map_with_moved_nodes(P)
     loose = meccano.tspline(Xc, parametric=Pm, tets=T, repair=False, fit="faired", fit_tolerance=(0.02, 0.01))
     tight = meccano.tspline(Xc, parametric=Pm, tets=T, repair=False, fit="faired", fit_tolerance=(0.005, 0.002))
     for r, (tmax, trms) in ((loose, (0.02, 0.01)), (tight, (0.005, 0.002))):

@@ -26,6 +26,11 @@ pub type Rows = Vec<Vec<(u32, f64)>>;
 /// Solves A X = B (A square, by rows; B n by 3). Returns X and the largest residual
 /// |A X - B|_inf relative to |B|_inf.
 pub fn solve(rows: &Rows, rhs: &[Point3]) -> Result<(Vec<Point3>, f64)> {
+    solve_from(rows, rhs, rhs)
+}
+
+/// [`solve`] with BiCGSTAB started from `x0`.
+pub fn solve_from(rows: &Rows, rhs: &[Point3], x0: &[Point3]) -> Result<(Vec<Point3>, f64)> {
     let n = rows.len();
     let triplets: Vec<Triplet<usize, usize, f64>> =
         rows.iter().enumerate().flat_map(|(r, row)| row.iter().map(move |&(c, v)| Triplet::new(r, c as usize, v))).collect();
@@ -47,10 +52,10 @@ pub fn solve(rows: &Rows, rhs: &[Point3]) -> Result<(Vec<Point3>, f64)> {
     {
         let par = Par::rayon(0);
         let id = IdentityPrecond { dim: n };
-        // Started from x = B (the quasi-interpolant P_a = phi(g_a), close to the interpolant as
-        // the collocation matrix is close to the identity on smooth data).
+        // Started from x0: by default B (the quasi-interpolant P_a = phi(g_a), close to the
+        // interpolant as the collocation matrix is close to the identity on smooth data).
         let params = BicgParams { initial_guess: InitialGuessStatus::MaybeNonZero, rel_tolerance: 1e-14, max_iters: 400, ..Default::default() };
-        let mut x = b.clone();
+        let mut x = Mat::<f64>::from_fn(n, 3, |i, d| x0[i][d]);
         let mut buf = MemBuffer::new(bicgstab_scratch(id, id, a.as_ref(), 3, par));
         let ok = bicgstab(x.as_mut(), id, id, a.as_ref(), b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf)).is_ok();
         let worst = worst_of(&residual(&x));

@@ -218,7 +218,8 @@ impl TSpline {
     }
 
     /// Control points interpolating `target` (one value per function, at
-    /// [`TSpline::interpolation_points`]); returns the relative residual of the solve.
+    /// [`TSpline::interpolation_points`]), the iterative solve started from the current control
+    /// points; returns the relative residual of the solve.
     pub fn interpolate(&mut self, target: &[Point3]) -> Result<f64> {
         Ok(self.interpolate_rows(target)?.0)
     }
@@ -227,7 +228,7 @@ impl TSpline {
     fn interpolate_rows(&mut self, target: &[Point3]) -> Result<(f64, fit::Rows)> {
         let pts = self.interpolation_points();
         let rows = self.collocation(&pts);
-        let (p, res) = fit::solve(&rows, target)?;
+        let (p, res) = fit::solve_from(&rows, target, &self.control)?;
         self.control = p;
         Ok((res, rows))
     }

@@ -8,7 +8,9 @@
 //! neighbouring functions while elements stay negative. With the least-squares fit the other
 //! control points are then fitted again around them, and the smallest step from the fitted
 //! towards the repaired control points that leaves no element negative is kept. What is still
-//! negative goes to a pattern search on the free control points.
+//! negative goes to a pattern search on the free control points. The faired fit (least squares
+//! plus the control net's fairing energy, [`super::fairing`]) chooses its weight by a search
+//! against the node-error tolerance and keeps it through the refinement rounds and the re-fit.
 
 use super::bezier::{bezier_cell, BezierCell, Element};
 use super::jacobian::{all_cell_jacobians, cell_jacobian, CellJacobian};
@@ -372,6 +374,18 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
         t[1] += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
         target = phi_at_interpolation_points(&ts, &map)?;
+        // The solve starts from the quasi-interpolant, and after a refinement from the last
+        // round's control points for every function whose anchor and knots are unchanged.
+        ts.control.clone_from(&target);
+        if let Some((p, ..)) = &previous {
+            let key = |s: &TSpline, a: usize| (s.anchors[a], s.knots[a].map(|k| k.map(f64::to_bits)));
+            let old: std::collections::HashMap<_, Point3> = (0..p.anchors.len()).map(|a| (key(p, a), p.control[a])).collect();
+            for a in 0..ts.anchors.len() {
+                if let Some(&c) = old.get(&key(&ts, a)) {
+                    ts.control[a] = c;
+                }
+            }
+        }
         residual = match opts.fit {
             Fit::Interpolate => ts.interpolate(&target)?,
             Fit::LeastSquares => ts.fit_least_squares(&target, &vol.unit, &vol.physical)?.0,
