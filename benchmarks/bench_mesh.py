@@ -4,12 +4,16 @@ nefertiti at three tolerances (aimed at the paper's Table 1 sizes, about 200k, 4
 tetrahedra) and the Stanford bunny closed by hole filling (about 55k); TetGen (PyPI ``tetgen``,
 ``-pq1.2Y``: keep the surface, quality switch on) on the same surfaces. Prints the Table 1
 layout for each and, as the last lines, the figures of the middle nefertiti size:
-meccano_s, tetgen_s, time_ratio (meccano / TetGen), min_q1, mean_q1, inverted, hausdorff_rel.
+meccano_s, tetgen_s, time_ratio (meccano / TetGen), min_q1, mean_q1, inverted, hausdorff_rel;
+then every surface in data/surfaces/ at the default tolerance (``--fill-holes`` where the surface
+needs it; refused surfaces are listed and left out) and default_hausdorff_rel_max (the largest
+sampled two-sided Hausdorff distance over them), default_bound_rel_max (the largest bound the
+mesher measured), default_min_q1 and default_mean_q1 (the worst over them).
 
 Targets (printed, not asserted): inverted = 0, min q1 >= 0.3, mean q1 >= 0.78,
 time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at the middle size.
 
-Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R]
+Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R] [--default-only]
 Each meccano run is a fresh process (`meccano mesh --report`), so peak memory is its own.
 """
 from __future__ import annotations
@@ -33,10 +37,12 @@ DATA = ROOT / "data" / "surfaces"
 
 
 def run_meccano(surface, eps_rel, extra=()):
+    """`meccano mesh` in a fresh process at eps_rel (None: the default tolerance)."""
     with tempfile.TemporaryDirectory() as d:
         rep = Path(d) / "r.json"
+        tol = [] if eps_rel is None else ["--eps-rel", str(eps_rel)]
         cmd = [sys.executable, "-m", "meccano", "mesh", str(surface), "-o", str(Path(d) / "m.vtu"),
-               "--eps-rel", str(eps_rel), "--report", str(rep), "--quiet", *extra]
+               *tol, "--report", str(rep), "--quiet", *extra]
         t0 = time.perf_counter()
         r = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
@@ -69,8 +75,36 @@ def show(title, rep):
     if "times" in rep:
         print("  stage times (s): " + ", ".join(f"{k} {v:.2f}" for k, v in rep["times"].items()))
         print(f"  peak memory {rep['peak_memory_bytes'] / rep['tets']:.0f} B/tet, "
-              f"hausdorff {rep['hausdorff_abs']:.4g} ({100 * rep['hausdorff_rel']:.3f}% of the diagonal)")
+              f"hausdorff {rep['hausdorff_abs']:.4g} ({100 * rep['hausdorff_rel']:.3f}% of the diagonal), "
+              f"bound {100 * rep['hausdorff_bound_rel']:.3f}%")
     print()
+
+
+def default_survey():
+    """Every bundled surface at the default tolerance; returns the reports of those meshed."""
+    meshed = {}
+    for surface in sorted(DATA.glob("*.obj")):
+        s = meccano.read_surface(surface, self_intersections=False, strict=False)
+        extra = [] if s.valid else ["--fill-holes"]
+        rep, wall = run_meccano(surface, None, extra)
+        if "failed" in rep:
+            print(f"default {surface.stem} {' '.join(extra)}: not meshed ({rep['failed']})")
+            continue
+        meshed[surface.stem] = rep
+        print(f"default {surface.stem} {' '.join(extra)}: {rep['tets']} tets, min q1 {rep['q1']['min']:.4f}, "
+              f"mean q1 {rep['q1']['mean']:.4f}, inverted {rep['inverted']}, "
+              f"hausdorff {100 * rep['hausdorff_rel']:.3f}%, bound {100 * rep['hausdorff_bound_rel']:.3f}%, "
+              f"{rep['times']['total']:.2f} s")
+    return meshed
+
+
+def print_default_lines(meshed):
+    reps = list(meshed.values())
+    print(f"default_surfaces={','.join(meshed)}")
+    print(f"default_hausdorff_rel_max={max(r['hausdorff_rel'] for r in reps):.5f}")
+    print(f"default_bound_rel_max={max(r['hausdorff_bound_rel'] for r in reps):.5f}")
+    print(f"default_min_q1={min(r['q1']['min'] for r in reps):.4f}")
+    print(f"default_mean_q1={min(r['q1']['mean'] for r in reps):.4f}")
 
 
 def main() -> None:
@@ -79,8 +113,12 @@ def main() -> None:
     # 461k, 2.6e-10 about 626k (tets ~ eps^-0.57).
     ap.add_argument("--eps-rel", type=float, nargs=3, default=[2e-9, 4.5e-10, 2.6e-10])
     ap.add_argument("--bunny-eps-rel", type=float, default=3e-8)
+    ap.add_argument("--default-only", action="store_true", help="only the default-tolerance survey of data/surfaces/")
     args = ap.parse_args()
     print(f"threads: RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, cores {os.cpu_count()}\n")
+    if args.default_only:
+        print_default_lines(default_survey())
+        return
     nef = DATA / "nefertiti.obj"
     results = []
     for r in args.eps_rel:
@@ -93,10 +131,12 @@ def main() -> None:
     show(f"meccano bunny --fill-holes --eps-rel {args.bunny_eps_rel:g}", b_rep)
     tb_rep, tb_s = run_tetgen(DATA / "stanford-bunny.obj", fill_holes=True)
     show(f"TetGen -pq1.2Y bunny ({tb_s:.2f} s)", tb_rep)
+    meshed = default_survey()
     mid = results[1][1]
     if "failed" in mid:
         print(f"meccano_s=failed ({mid['failed']})")
         print(f"tetgen_s={tg_s:.3f}")
+        print_default_lines(meshed)
         return
     print(f"meccano_s={mid['times']['total']:.3f}")
     print(f"tetgen_s={tg_s:.3f}")
@@ -106,6 +146,7 @@ def main() -> None:
     print(f"inverted={mid['inverted']}")
     print(f"hausdorff_rel={mid['hausdorff_rel']:.5f}")
     print(f"peak_bytes_per_tet={mid['peak_memory_bytes'] / mid['tets']:.0f}")
+    print_default_lines(meshed)
 
 
 if __name__ == "__main__":

@@ -41,7 +41,9 @@ def test_mesh_output_format_is_checked_before_meshing(tmp_path, capsys, monkeypa
 @pytest.mark.parametrize("extra, needle", [
     (["--eps-rel", "-1"], "--eps-rel"),
     (["--eps", "nan"], "--eps"),
-    (["--feature-ratio", "0"], "--feature-ratio"),
+    (["--max-error", "0"], "--max-error"),
+    (["--max-error-rel", "-1"], "--max-error-rel"),
+    (["--max-error-rel", "0.01", "--eps-rel", "1e-7"], "--eps-rel"),
     (["--min-level", "-1"], "--min-level"),
     (["--min-level", "31"], "--min-level"),
     (["--report", "r.txt"], "--report"),

@@ -124,7 +124,8 @@ def test_report_has_exactly_the_documented_keys(star):
     _, _, res = star
     rep = res.report
     assert set(rep) == {"nodes", "tets", "boundary_nodes", "boundary_faces", "inverted", "q1", "q2", "q3",
-                        "times", "peak_memory_bytes", "hausdorff_abs", "hausdorff_rel"}
+                        "times", "peak_memory_bytes", "hausdorff_abs", "hausdorff_rel", "hausdorff_bound_abs",
+                        "hausdorff_bound_rel"}
     assert set(rep["times"]) == {"intake", "param", "refine", "chords", "map_boundary", "relocate", "sus", "report", "total"}
     q = meccano.quality_report(res.points, res.tets)
     assert rep["q1"] == q["q1"] and rep["q3"] == q["q3"]
@@ -143,7 +144,7 @@ def test_inputs_are_not_modified_and_bad_options_are_typed():
     v0, f0 = v.copy(), f.copy()
     meccano.mesh(v, f, eps_rel=1e-5, min_level=3)
     assert (v == v0).all() and (f == f0).all()
-    with pytest.raises(meccano.MeccanoError, match="not both"):
+    with pytest.raises(meccano.MeccanoError, match="one tolerance at most"):
         meccano.mesh(v, f, eps=1.0, eps_rel=1.0)
     with pytest.raises(meccano.MeccanoError, match="positive"):
         meccano.mesh(v, f, eps_rel=-1.0)
@@ -265,17 +266,17 @@ def test_report_peak_memory_is_the_mesher_process_own(tmp_path):
     assert 10 * 2**20 < peak < 400 * 2**20
 
 
-def test_feature_ratio_resolves_the_bunnys_squeezed_ears():
+def test_the_papers_tolerance_cuts_the_bunnys_squeezed_ears_and_says_so():
     s = meccano.read_surface(DATA / "stanford-bunny.obj", fill_holes=True, self_intersections=False)
-    default = meccano.mesh(s.vertices, s.faces)
-    finer = meccano.mesh(s.vertices, s.faces, feature_ratio=0.15)
-    # The default cuts the ear tips (10 % of the diagonal); 0.15 follows them into their corner
-    # of the cube face (measured: 1.2 %, 38k tets; 0.25 gives 4.6 % with this map).
-    assert default.report["hausdorff_rel"] > 0.05
-    assert finer.report["hausdorff_rel"] < 0.03 and finer.report["inverted"] == 0
+    paper = meccano.mesh(s.vertices, s.faces, eps_rel=2e-7)
+    # d(T) bounds no distance: it cuts the ear tips the map squeezes into a corner of a cube face
+    # (10 % of the diagonal), and the bound measured on its mesh says so (the default's is in
+    # test_mesh_bound.py).
+    assert paper.report["hausdorff_rel"] > 0.05
+    assert paper.report["hausdorff_bound_rel"] >= paper.report["hausdorff_rel"]
     for bad in (0.0, -1.0, float("nan")):
-        with pytest.raises(meccano.MeccanoError, match="feature ratio"):
-            meccano.mesh(s.vertices, s.faces, feature_ratio=bad)
+        with pytest.raises(meccano.MeccanoError, match="max_error_rel"):
+            meccano.mesh(s.vertices, s.faces, max_error_rel=bad)
 
 
 def test_nefertiti_at_the_papers_middle_size_is_valid():

@@ -3,7 +3,7 @@ solid and its volume parameterization (each node's position in the meccano cube)
 
 Pipeline (paper, Section 2; Rust core ``meccano_core::mesher``): surface intake (the same
 checks as ``meccano check``, before any work) -> cube meccano -> 6 Kuhn tetrahedra -> Kossaczky
-refinement until d(T) <= eps on the boundary -> chord layer -> boundary nodes mapped by Pi ->
+refinement until every boundary face is within the tolerance of the surface -> chord layer -> boundary nodes mapped by Pi ->
 harmonic relocation of inner nodes -> SUS with boundary nodes sliding on the surface.
 
 Pi is the cube parameterization (``meccano param``): six patches mapped onto the
@@ -25,8 +25,9 @@ from .quality import quality_report, tet_quality
 from .polycube import PolycubeMapError, build_polycube, named
 from .surface import DEFAULT_MERGE_TOLERANCE, check_surface, surface_error
 
-#: Default scale-free tolerance: d(T) <= DEFAULT_EPS_REL * (bounding-box diagonal)^3.
-DEFAULT_EPS_REL = 2e-7
+#: Default tolerance: the mesh boundary within DEFAULT_MAX_ERROR_REL * (bounding-box diagonal) of
+#: the surface, both ways (a guaranteed bound on the two-sided Hausdorff distance).
+DEFAULT_MAX_ERROR_REL = 5e-3
 STAGES = ("param", "refine", "chords", "map", "relocate", "sus", "report")
 
 
@@ -72,22 +73,22 @@ def _progress_bar(enabled: bool):
     return bar, update
 
 
-def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None, *, fill_holes: bool = False,
+def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None, *, max_error: float | None = None,
+         max_error_rel: float | None = None, fill_holes: bool = False,
          merge_tolerance: float = DEFAULT_MERGE_TOLERANCE, min_level: int = 9, max_level: int = 30,
-         max_sweeps: int = 300, feature_ratio: float | None = None, progress: bool = False,
-         polycube=None) -> MeshResult:
+         max_sweeps: int = 300, progress: bool = False, polycube=None) -> MeshResult:
     """Mesh the solid bounded by a surface.
 
     vertices: #V by 3 float; faces: #F by 3 int (0-based). The inputs are not modified.
-    eps: absolute tolerance on the paper's d(T) (a volume); eps_rel: the same relative to the
-    cube of the bounding-box diagonal. At most one; neither gives DEFAULT_EPS_REL.
+    max_error: the largest distance allowed between the mesh boundary and the surface, both ways
+    (a guaranteed bound on the two-sided Hausdorff distance, in the model's units); max_error_rel:
+    the same relative to the bounding-box diagonal. eps, eps_rel instead: the paper's d(T) (a
+    volume, or relative to the cube of the diagonal), which bounds no distance. At most one of
+    the four; none gives max_error_rel = DEFAULT_MAX_ERROR_REL. ``report["hausdorff_bound_rel"]``
+    is the bound measured on the mesh built, ``report["hausdorff_rel"]`` the distance sampled.
     fill_holes: close holes first (as ``meccano check --fill-holes``).
     min_level: uniform bisections before adapting (3 per halving; 9 = 8 cubes per side).
     max_level: no element is bisected more often than this.
-    feature_ratio: a boundary face is also refined while an input vertex inside it is farther
-    from it than this many times its longest edge (default 1.0). 0.1-0.25 resolves features the
-    map squeezes, such as the bunny's ears (surface error 9.9 % -> 1.2 % of the diagonal at 0.15),
-    at up to 2-3x the elements, but can leave elements pinned at the folds of thin rims.
     polycube: a :class:`meccano.polycube.Polycube` (cubes, placement, and the map of the
     surface's vertices, in the input's vertex order, onto its boundary): the meccano for a
     solid of genus > 0 (or any genus), instead of the cube. The report then holds ``polycube``
@@ -102,8 +103,8 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     :class:`meccano.polycube.PolycubeError` subclasses for a bad polycube or map,
     :class:`meccano.MeccanoError` for a failed stage.
     """
-    mesh_options(eps=eps, eps_rel=eps_rel, min_level=min_level, feature_ratio=feature_ratio, max_level=max_level,
-                 max_sweeps=max_sweeps)
+    mesh_options(eps=eps, eps_rel=eps_rel, max_error=max_error, max_error_rel=max_error_rel, min_level=min_level,
+                 max_level=max_level, max_sweeps=max_sweeps)
     t0 = time.perf_counter()
     surf = check_surface(vertices, faces, merge_tolerance=merge_tolerance, fill_holes=fill_holes, strict=False)
     vertex_map = None
@@ -133,18 +134,18 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     t_intake = time.perf_counter() - t0 - t_polycube
     bar, update = _progress_bar(progress)
     try:
-        ratio = None if feature_ratio is None else float(feature_ratio)
+        tol = [None if x is None else float(x) for x in (eps, eps_rel, max_error, max_error_rel)]
         if polycube is None:
-            out = _core.mesh_surface(surf.vertices, surf.faces, eps, eps_rel, int(min_level), int(max_level),
-                                     int(max_sweeps), ratio, update)
+            out = _core.mesh_surface(surf.vertices, surf.faces, *tol, int(min_level), int(max_level),
+                                     int(max_sweeps), update)
         else:
             # an automatic polycube's map is of the solid turned to the axes: the core meshes it turned
             turn = None if polycube.rotation is None else np.asarray(polycube.rotation, dtype=np.float64).tolist()
             try:
                 out = _core.mesh_polycube(surf.vertices, surf.faces, np.asarray(polycube.cubes, dtype=np.int64), vertex_map,
                                           None if polycube.origin is None else [float(x) for x in polycube.origin],
-                                          polycube.edge, turn, eps, eps_rel, int(min_level), int(max_level),
-                                          int(max_sweeps), ratio, update)
+                                          polycube.edge, turn, *tol, int(min_level), int(max_level),
+                                          int(max_sweeps), update)
             except _core.PolycubeError as e:
                 raise named(e) from None
     finally:
@@ -162,10 +163,13 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     report["peak_memory_bytes"] = peak_rss_bytes()
     report["hausdorff_abs"] = h_abs
     report["hausdorff_rel"] = h_abs / out["diagonal"]
+    report["hausdorff_bound_abs"] = out["hausdorff_bound"]
+    report["hausdorff_bound_rel"] = out["hausdorff_bound"] / out["diagonal"]
     stats = {k: out[k] for k in ("eps", "forest_leaves", "chord_splits", "untangle_retries", "refine_rounds", "faces_tested",
                                  "max_distance", "faces_at_level_cap", "inverted_after_mapping", "sus_sweeps",
                                  "sus_stop", "hausdorff_out_to_in", "hausdorff_in_to_out", "diagonal",
-                                 "cube_origin", "cube_edge", "orientation_rank", "mean_conformal_distortion")}
+                                 "cube_origin", "cube_edge", "orientation_rank", "mean_conformal_distortion",
+                                 "hausdorff_bound")}
     stats["leaf_of_tet"] = out["leaf_of_tet"]
     if "polycube" in out:
         report["polycube"] = dict(out["polycube"])

@@ -123,13 +123,17 @@ def output_prefix(name: str, prefix, suffixes, *, inputs=()) -> Path:
     return prefix
 
 
-def mesh_options(*, eps=None, eps_rel=None, min_level=9, feature_ratio=None, max_level=MAX_LEVEL, max_sweeps=300) -> None:
+def mesh_options(*, eps=None, eps_rel=None, max_error=None, max_error_rel=None, min_level=9, max_level=MAX_LEVEL,
+                 max_sweeps=300) -> None:
     """The options of :func:`meccano.mesh` (and ``meccano mesh``), checked together."""
-    if eps is not None and eps_rel is not None:
-        raise OptionError("give eps (--eps) or eps_rel (--eps-rel), not both")
+    given = [n for n, x in (("eps (--eps)", eps), ("eps_rel (--eps-rel)", eps_rel), ("max_error (--max-error)", max_error),
+                            ("max_error_rel (--max-error-rel)", max_error_rel)) if x is not None]
+    if len(given) > 1:
+        raise OptionError(f"give one tolerance at most, got {' and '.join(given)}")
     positive("the tolerance eps (--eps)", eps)
     positive("the relative tolerance eps_rel (--eps-rel)", eps_rel)
-    positive("the feature ratio (--feature-ratio)", feature_ratio)
+    positive("the distance tolerance max_error (--max-error)", max_error)
+    positive("the relative distance tolerance max_error_rel (--max-error-rel)", max_error_rel)
     integer_in("max_level", max_level, 1, MAX_LEVEL)
     integer_in("min_level (--min-level)", min_level, 0, max_level)
     integer_in("max_sweeps", max_sweeps, 0)

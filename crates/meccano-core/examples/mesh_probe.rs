@@ -11,6 +11,7 @@ use meccano_core::bisection::Polycube;
 use meccano_core::geometry::bbox_diagonal;
 use meccano_core::geometry::tet_mesh::boundary_faces;
 use meccano_core::mesher::adapt::refine_to_tolerance;
+use meccano_core::mesher::length_error::ErrorIndex;
 use meccano_core::mesher::approximation::Tolerance;
 use meccano_core::mesher::pipeline::{map_and_untangle, MeshOptions, SlideGuard, StageTimes};
 use meccano_core::param::parameterize;
@@ -101,9 +102,10 @@ fn main() {
     let diag = bbox_diagonal(&s.v);
     let eps = opts.tolerance.absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
-    refine_to_tolerance(&mut forest, &map, &opts.adapt(eps), &mut |_, _| {}).unwrap();
+    let index = ErrorIndex::new(&map);
+    refine_to_tolerance(&mut forest, &map, &index, &opts.adapt(eps), &mut |_, _| {}).unwrap();
     let t = Instant::now();
-    let attempt = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
+    let attempt = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, None, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
     let (unit, tets, boundary, out) = (attempt.unit, attempt.tets, attempt.boundary, attempt.outcome);
     let n = unit.len();
     println!("tets {} nodes {} boundary {}", tets.len(), n, boundary.iter().filter(|&&b| b).count());
@@ -217,8 +219,8 @@ fn main() {
 fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
     let var = |name: &str| std::env::var(name).ok().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("{name}={v} is not a number")));
     let mut o = MeshOptions { tolerance: Tolerance::Relative(eps_rel), min_level, ..Default::default() };
-    if let Some(x) = var("SAMPLE_RATIO") {
-        o.max_sample_ratio = x;
+    if let Some(x) = var("MAX_ERROR_REL") {
+        o.tolerance = Tolerance::LengthRelative(x);
     }
     if let Some(x) = var("MAX_LEVEL") {
         o.max_level = x as u8;

@@ -274,3 +274,30 @@ fn cube_parameterization_pi_meshes_a_triangulated_ellipsoid() {
         Err(e) => panic!("{e}"),
     }
 }
+
+#[test]
+fn a_length_tolerance_bounds_the_distance_to_the_surface_both_ways_and_keeps_the_boundary_on_it() {
+    use meccano_core::param::boundary_map::BoundaryMap;
+    use meccano_core::param::parameterize;
+    let (v, f) = bumpy().triangulate(12);
+    let map = parameterize(&v, &f, &Default::default()).unwrap();
+    let diag = meccano_core::geometry::bbox_diagonal(&v);
+    let mut last = usize::MAX;
+    for rel in [2e-2, 5e-3] {
+        let opts = MeshOptions { tolerance: Tolerance::LengthRelative(rel), min_level: 6, ..MeshOptions::default() };
+        let m = mesh_solid(&map, &v, &f, &opts, &mut |_, _, _| {}).unwrap();
+        assert_eq!(m.report.quality.inverted, 0);
+        // The exact bound, measured on the mesh after SUS, holds; the sampled distance is below it.
+        assert!(m.hausdorff_bound <= rel * diag * (1.0 + 1e-12), "bound {} > {}", m.hausdorff_bound, rel * diag);
+        assert!(m.hausdorff.0.max(m.hausdorff.1) <= m.hausdorff_bound * (1.0 + 1e-9), "{:?} vs {}", m.hausdorff, m.hausdorff_bound);
+        // Every boundary node is Pi of its meccano position (on the surface) to 1e-9 of the diagonal.
+        for (i, &b) in m.boundary.iter().enumerate() {
+            if b {
+                let on = map.map_point(m.unit[i]).unwrap();
+                assert!(norm(sub(on, m.points[i])) <= 1e-9 * diag, "node {i} is {} off Pi", norm(sub(on, m.points[i])));
+            }
+        }
+        assert!(m.tets.len() > last || last == usize::MAX);
+        last = m.tets.len();
+    }
+}

@@ -7,7 +7,7 @@ use meccano_core::mesher::adaptive_mesh::AdaptiveMesh;
 use meccano_core::mesher::approximation::Tolerance;
 use meccano_core::param::polycube::PolycubeBoundary;
 use meccano_core::param::polycube_map::{check_genus, PolycubeMap, PolycubePlacement};
-use meccano_core::mesher::pipeline::{self, MeshOptions, DEFAULT_EPS_REL};
+use meccano_core::mesher::pipeline::{self, MeshOptions, DEFAULT_MAX_ERROR_REL};
 use meccano_core::sus::StopReason;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -15,12 +15,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// Meshes the solid bounded by a checked surface (V #V by 3, F #F by 3, outward).
-/// `eps` absolute or `eps_rel` relative tolerance on d(T) (at most one; neither = default);
-/// `feature_ratio` the sample-distance ratio of the refinement (None = the core's default);
+/// One tolerance at most: `eps` absolute or `eps_rel` relative on d(T), `max_error` absolute or
+/// `max_error_rel` relative (to the diagonal) on the distance to the surface; none = the default
+/// distance;
 /// `progress(stage, done, total)` is called with the GIL as the stages advance.
 /// Returns a dict of arrays (points, tets, parametric, boundary, leaf_of_tet) and statistics.
 #[pyfunction]
-#[pyo3(signature = (vertices, faces, eps, eps_rel, min_level, max_level, max_sweeps, feature_ratio, progress))]
+#[pyo3(signature = (vertices, faces, eps, eps_rel, max_error, max_error_rel, min_level, max_level, max_sweeps, progress))]
 #[allow(clippy::too_many_arguments)]
 fn mesh_surface<'py>(
     py: Python<'py>,
@@ -28,15 +29,16 @@ fn mesh_surface<'py>(
     faces: PyReadonlyArray2<'py, i64>,
     eps: Option<f64>,
     eps_rel: Option<f64>,
+    max_error: Option<f64>,
+    max_error_rel: Option<f64>,
     min_level: u32,
     max_level: u8,
     max_sweeps: usize,
-    feature_ratio: Option<f64>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = points(&vertices, "vertices")?;
     let f = indices::<3>(&faces, "face", v.len())?;
-    let opts = mesh_options(eps, eps_rel, min_level, max_level, max_sweeps, feature_ratio)?;
+    let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps)?;
     let out = py.detach(|| pipeline::mesh_surface(&v, &f, &Default::default(), &opts, &mut progress_callback(&progress))).map_err(core_err)?;
     output_dict(py, &out)
 }
@@ -78,6 +80,7 @@ fn output_dict<'py>(py: Python<'py>, out: &pipeline::MeshOutput) -> PyResult<Bou
     d.set_item("hausdorff_out_to_in", out.hausdorff.0)?;
     d.set_item("hausdorff_in_to_out", out.hausdorff.1)?;
     d.set_item("diagonal", out.diagonal)?;
+    d.set_item("hausdorff_bound", out.hausdorff_bound)?;
     let tm = PyDict::new(py);
     let st = &out.times;
     for (k, x) in
@@ -97,18 +100,18 @@ fn output_dict<'py>(py: Python<'py>, out: &pipeline::MeshOutput) -> PyResult<Bou
 }
 
 /// The mesher's options from the arguments both mesh functions take.
-fn mesh_options(eps: Option<f64>, eps_rel: Option<f64>, min_level: u32, max_level: u8, max_sweeps: usize, feature_ratio: Option<f64>) -> PyResult<MeshOptions> {
-    let tolerance = match (eps, eps_rel) {
-        (Some(e), None) => Tolerance::Absolute(e),
-        (None, Some(r)) => Tolerance::Relative(r),
-        (None, None) => Tolerance::Relative(DEFAULT_EPS_REL),
-        (Some(_), Some(_)) => return Err(crate::MeccanoError::new_err("give eps or eps_rel, not both")),
+/// `tol` is (eps, eps_rel, max_error, max_error_rel), at most one given.
+fn mesh_options(tol: [Option<f64>; 4], min_level: u32, max_level: u8, max_sweeps: usize) -> PyResult<MeshOptions> {
+    let tolerance = match tol {
+        [None, None, None, None] => Tolerance::LengthRelative(DEFAULT_MAX_ERROR_REL),
+        [Some(e), None, None, None] => Tolerance::Absolute(e),
+        [None, Some(r), None, None] => Tolerance::Relative(r),
+        [None, None, Some(e), None] => Tolerance::Length(e),
+        [None, None, None, Some(r)] => Tolerance::LengthRelative(r),
+        _ => return Err(crate::MeccanoError::new_err("give one tolerance at most: eps, eps_rel, max_error or max_error_rel")),
     };
     let mut opts = MeshOptions { tolerance, min_level, max_level, ..MeshOptions::default() };
     opts.sus.max_sweeps = max_sweeps;
-    if let Some(r) = feature_ratio {
-        opts.max_sample_ratio = r;
-    }
     Ok(opts)
 }
 
@@ -175,7 +178,7 @@ fn summary_dict<'py>(py: Python<'py>, b: &PolycubeBoundary) -> PyResult<Bound<'p
 /// Other arguments as `mesh_surface`. The dict also holds `polycube` (see polycube_summary, with
 /// the map's distortion).
 #[pyfunction]
-#[pyo3(signature = (vertices, faces, cubes, vertex_map, origin, edge, rotation, eps, eps_rel, min_level, max_level, max_sweeps, feature_ratio, progress))]
+#[pyo3(signature = (vertices, faces, cubes, vertex_map, origin, edge, rotation, eps, eps_rel, max_error, max_error_rel, min_level, max_level, max_sweeps, progress))]
 #[allow(clippy::too_many_arguments)]
 fn mesh_polycube<'py>(
     py: Python<'py>,
@@ -188,10 +191,11 @@ fn mesh_polycube<'py>(
     rotation: Option<[[f64; 3]; 3]>,
     eps: Option<f64>,
     eps_rel: Option<f64>,
+    max_error: Option<f64>,
+    max_error_rel: Option<f64>,
     min_level: u32,
     max_level: u8,
     max_sweeps: usize,
-    feature_ratio: Option<f64>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = points(&vertices, "vertices")?;
@@ -205,7 +209,7 @@ fn mesh_polycube<'py>(
         )));
     };
     let q = points(&q, "vertex_map")?;
-    let opts = mesh_options(eps, eps_rel, min_level, max_level, max_sweeps, feature_ratio)?;
+    let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps)?;
     let (map, out) = py
         .detach(|| pipeline::mesh_polycube(b, &v, &f, &q, PolycubePlacement { origin, edge }, rotation, &opts, &mut progress_callback(&progress)))
         .map_err(core_err)?;

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import options
 from ..io import atomic_output, write_tet_mesh
-from ..mesh import DEFAULT_EPS_REL, mesh
+from ..mesh import DEFAULT_MAX_ERROR_REL, mesh
 from ..polycube import PolycubeError
 from ..report import format_quality_table
 from ..options import MAX_LEVEL, MESH_OUTPUT_FORMATS, mesh_options
@@ -38,22 +38,24 @@ def add_parser(sub):
 def add_mesh_options(p):
     """The meshing options ``meccano mesh`` and ``meccano batch`` share."""
     tol = p.add_mutually_exclusive_group()
-    tol.add_argument("--eps", type=float, help="absolute tolerance on d(T) (a volume)")
+    tol.add_argument("--max-error", type=float, metavar="X",
+                     help="guaranteed bound on the distance between the mesh boundary and the surface (two-sided "
+                          "Hausdorff), in the model's units")
+    tol.add_argument("--max-error-rel", type=float, metavar="R",
+                     help="the same relative to the bounding-box diagonal "
+                          f"(default {DEFAULT_MAX_ERROR_REL:g}: within {100 * DEFAULT_MAX_ERROR_REL:g}%% of the diagonal)")
+    tol.add_argument("--eps", type=float, help="instead: absolute tolerance on the paper's d(T) (a volume)")
     tol.add_argument("--eps-rel", type=float,
-                     help=f"tolerance relative to the bounding-box diagonal cubed (default {DEFAULT_EPS_REL:g})")
+                     help="instead: d(T) relative to the bounding-box diagonal cubed (the paper's tolerance, e.g. 2e-7)")
     p.add_argument("--fill-holes", action="store_true", help="close the surface's holes first")
     p.add_argument("--min-level", type=int, default=9,
                    help=f"uniform bisections before adapting, 0 to {MAX_LEVEL} (default 9)")
-    p.add_argument("--feature-ratio", type=float, default=None, metavar="R",
-                   help="also refine a boundary face while an input vertex inside it is farther from it than R times "
-                        "its longest edge (default 1.0; 0.1-0.25 resolves squeezed features such as the bunny's ears, "
-                        "at up to 2-3x the elements)")
 
 
 def mesh_kwargs(args) -> dict:
     """The keyword arguments of :func:`meccano.mesh` from parsed options, checked."""
-    kw = dict(eps=args.eps, eps_rel=args.eps_rel, fill_holes=args.fill_holes, min_level=args.min_level,
-              feature_ratio=args.feature_ratio)
+    kw = dict(eps=args.eps, eps_rel=args.eps_rel, max_error=args.max_error, max_error_rel=args.max_error_rel,
+              fill_holes=args.fill_holes, min_level=args.min_level)
     mesh_options(**{k: v for k, v in kw.items() if k != "fill_holes"})
     return kw
 
@@ -111,7 +113,8 @@ def run(args) -> int:
         print(f"polycube: {pcs['cubes']} cubes, genus {pcs['genus']}, {pcs['charts']} charts, {pcs['corners']} corners, "
               f"{pcs['arcs']} arcs; map distortion mean {pcs['mean_conformal_distortion']:.3f}, "
               f"max {pcs['max_conformal_distortion']:.3g}")
-    print(f"surface error: {rep['hausdorff_abs']:.4g} ({100 * rep['hausdorff_rel']:.3f}% of the diagonal); "
+    print(f"surface error: {rep['hausdorff_abs']:.4g} ({100 * rep['hausdorff_rel']:.3f}% of the diagonal, sampled both ways), "
+          f"bound {rep['hausdorff_bound_abs']:.4g} ({100 * rep['hausdorff_bound_rel']:.3f}%); "
           f"peak memory {rep['peak_memory_bytes'] / 2**20:.0f} MiB")
     if args.report:
         atomic_output(args.report, lambda tmp: Path(tmp).write_text(json.dumps(rep, indent=1)))

@@ -4,11 +4,7 @@
 
 use crate::param::boundary_map::BoundaryMap;
 use crate::error::{MeccanoError, Result};
-use crate::geometry::distance::closest_point_on_triangle;
-use crate::geometry::{cross, dot, norm, sub, Point3};
-use rstar::primitives::GeomWithData;
-use rstar::{RTree, AABB};
-use std::collections::HashMap;
+use crate::geometry::{cross, dot, sub, Point3};
 
 /// Barycentric coordinates of the 7-point Gauss rule on a triangle (degree 5, Dunavant).
 const GAUSS_7: [[f64; 3]; 7] = [
@@ -36,7 +32,7 @@ pub fn mapped_corners(map: &dyn BoundaryMap, tri: [Point3; 3]) -> Result<[Point3
 }
 
 /// d(T) given the mapped corners `p` of `tri`.
-fn distance_at_gauss_points(map: &dyn BoundaryMap, tri: [Point3; 3], p: [Point3; 3]) -> Result<f64> {
+pub fn distance_at_gauss_points(map: &dyn BoundaryMap, tri: [Point3; 3], p: [Point3; 3]) -> Result<f64> {
     let [a, b, c] = tri;
     let [pa, pb, pc] = p;
     let n = cross(sub(pb, pa), sub(pc, pa));
@@ -78,102 +74,41 @@ pub fn normal_deviation(map: &dyn BoundaryMap, tri: [Point3; 3], p: [Point3; 3])
     Ok(worst)
 }
 
-/// The map's sample points (see [`BoundaryMap::samples`]) by plane of the meccano's boundary
-/// (axis, integer coordinate), for finding those inside a boundary triangle.
-pub struct SampleIndex {
-    /// Per plane: the samples' two other coordinates, with the surface point's index.
-    planes: HashMap<(usize, i64), RTree<GeomWithData<[f64; 2], u32>>>,
-    surface: Vec<Point3>,
-}
-
-/// The plane (axis, integer coordinate) a meccano boundary triangle lies in.
-fn plane_of(tri: &[Point3; 3]) -> Option<(usize, i64)> {
-    (0..3).find(|&a| tri[0][a].fract() == 0.0 && tri.iter().all(|p| p[a] == tri[0][a])).map(|a| (a, tri[0][a] as i64))
-}
-
-impl SampleIndex {
-    pub fn new(samples: &[(Point3, Point3)]) -> SampleIndex {
-        let mut per: HashMap<(usize, i64), Vec<GeomWithData<[f64; 2], u32>>> = HashMap::new();
-        for (i, (q, _)) in samples.iter().enumerate() {
-            for a in 0..3 {
-                // Every integer coordinate: a sample on a polycube edge or on a grid line
-                // inside a chart is found from each plane through it.
-                if q[a].fract() == 0.0 && q[a].abs() < 1e15 {
-                    per.entry((a, q[a] as i64)).or_default().push(GeomWithData::new([q[(a + 1) % 3], q[(a + 2) % 3]], i as u32));
-                }
-            }
-        }
-        SampleIndex { planes: per.into_iter().map(|(k, v)| (k, RTree::bulk_load(v))).collect(), surface: samples.iter().map(|s| s.1).collect() }
-    }
-
-    /// Surface points of the samples inside (or on) a meccano boundary triangle.
-    pub fn inside(&self, tri: &[Point3; 3]) -> Vec<Point3> {
-        let Some((a, c)) = plane_of(tri) else { return Vec::new() };
-        let Some(tree) = self.planes.get(&(a, c)) else { return Vec::new() };
-        let p = tri.map(|q| [q[(a + 1) % 3], q[(a + 2) % 3]]);
-        let lo = [0, 1].map(|k| p.iter().map(|x| x[k]).fold(f64::INFINITY, f64::min));
-        let hi = [0, 1].map(|k| p.iter().map(|x| x[k]).fold(f64::NEG_INFINITY, f64::max));
-        let det = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
-        if det == 0.0 {
-            return Vec::new();
-        }
-        let tol = 1e-12 * det.abs();
-        tree.locate_in_envelope_intersecting(AABB::from_corners(lo, hi))
-            .filter(|s| {
-                let x = s.geom();
-                let edge = |i: usize, j: usize| ((p[j][0] - p[i][0]) * (x[1] - p[i][1]) - (p[j][1] - p[i][1]) * (x[0] - p[i][0])) * det.signum();
-                edge(0, 1) >= -tol && edge(1, 2) >= -tol && edge(2, 0) >= -tol
-            })
-            .map(|s| self.surface[s.data as usize])
-            .collect()
-    }
-}
-
-/// d(T) measured at the Gauss points and at the map's samples inside T (the largest |volume|
-/// of the tetrahedra formed by the mapped triangle and any of those points), and the largest
-/// distance of those samples from the mapped triangle, with the triangle's longest edge. The second
-/// catches what 7 Gauss points and a volume cannot: a small mapped triangle standing for a
-/// long feature (a bunny's ear tip, squeezed by the parameterization into a tiny corner of a
-/// cube face). See [`AdaptOptions`](super::adapt::AdaptOptions) for how the two are used.
-///
-/// Inputs: `tri` in meccano coordinates, `p` its mapped corners ([`mapped_corners`]).
-pub fn sampled_distance(map: &dyn BoundaryMap, samples: &SampleIndex, tri: [Point3; 3], p: [Point3; 3]) -> Result<(f64, f64, f64)> {
-    let d = distance_at_gauss_points(map, tri, p)?;
-    let inside = samples.inside(&tri);
-    if inside.is_empty() {
-        return Ok((d, 0.0, 0.0));
-    }
-    let [pa, pb, pc] = p;
-    let n = cross(sub(pb, pa), sub(pc, pa));
-    let longest = norm(sub(pb, pa)).max(norm(sub(pc, pb))).max(norm(sub(pa, pc)));
-    let (mut vol, mut far): (f64, f64) = (d, 0.0);
-    for &x in &inside {
-        vol = vol.max(dot(n, sub(x, pa)).abs() / 6.0);
-        // To the triangle, not its plane: a long thin feature can lie near the plane.
-        far = far.max(norm(sub(x, closest_point_on_triangle(x, pa, pb, pc).0)));
-    }
-    Ok((vol, far, longest))
-}
-
-/// The tolerance on d(T): an absolute volume, or a scale-free one relative to the cube of the
-/// surface's bounding-box diagonal (d(T) <= eps_rel * diag^3).
+/// The refinement's tolerance: the paper's d(T), an absolute volume or one relative to the cube
+/// of the surface's bounding-box diagonal (d(T) <= eps_rel * diag^3); or a length, the largest
+/// distance between the mesh boundary and the surface ([`super::length_error`]), absolute or
+/// relative to the diagonal. Relative tolerances do not depend on the model's units or position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Tolerance {
     Absolute(f64),
     Relative(f64),
+    Length(f64),
+    LengthRelative(f64),
 }
 
 impl Tolerance {
-    /// The absolute volume tolerance for a surface with bounding-box diagonal `diag`.
+    /// The absolute tolerance (a volume for d(T), a length for the distance) for a surface
+    /// with bounding-box diagonal `diag`.
     pub fn absolute(self, diag: f64) -> Result<f64> {
         let eps = match self {
-            Tolerance::Absolute(e) => e,
+            Tolerance::Absolute(e) | Tolerance::Length(e) => e,
             Tolerance::Relative(r) => r * diag.powi(3),
+            Tolerance::LengthRelative(r) => r * diag,
         };
         if !(eps > 0.0 && eps.is_finite()) {
             return Err(MeccanoError::InvalidInput(format!("tolerance must be a positive finite number, got {self:?} (diagonal {diag})")));
         }
         Ok(eps)
+    }
+
+    /// Whether it bounds the distance to the surface (a length) rather than d(T).
+    pub fn is_length(self) -> bool {
+        matches!(self, Tolerance::Length(_) | Tolerance::LengthRelative(_))
+    }
+
+    /// The power of a length the tolerance scales with (3 for d(T), 1 for the distance).
+    pub fn dimension(self) -> i32 {
+        if self.is_length() { 1 } else { 3 }
     }
 }
 
@@ -201,5 +136,7 @@ mod tests {
         assert_eq!(Tolerance::Absolute(0.5).absolute(2.0).unwrap(), 0.5);
         assert!(Tolerance::Absolute(-1.0).absolute(2.0).is_err());
         assert!(Tolerance::Relative(f64::NAN).absolute(2.0).is_err());
+        assert_eq!(Tolerance::LengthRelative(1e-3).absolute(2.0).unwrap(), 2e-3);
+        assert!(Tolerance::Length(0.0).absolute(2.0).is_err());
     }
 }

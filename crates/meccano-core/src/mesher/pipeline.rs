@@ -1,11 +1,13 @@
 //! The meccano method end to end (paper, Section 2): cube meccano, coarse mesh of 6 Kuhn
-//! tetrahedra, Kossaczky refinement until d(T) <= eps on the boundary, the chord layer, the
+//! tetrahedra, Kossaczky refinement until every boundary face is within the tolerance of the
+//! surface (or d(T) <= eps), the chord layer, the
 //! mapping of the boundary nodes by Pi, harmonic relocation of the inner nodes, and SUS with
 //! the boundary nodes sliding on the surface. If SUS leaves elements inverted, their forest
 //! leaves are bisected and the mesh mapped again, a bounded number of times; a mesh that still
 //! cannot be untangled is a typed error, never an invalid mesh. Every stage is timed.
 
-use super::adapt::{refine_to_tolerance, AdaptOptions, AdaptStats};
+use super::adapt::{refine_to_tolerance, AdaptOptions, AdaptStats, FaceBound};
+use super::length_error::ErrorIndex;
 use super::approximation::Tolerance;
 use crate::param::boundary_map::BoundaryMap;
 use super::chords::chord_layer;
@@ -36,9 +38,8 @@ pub struct MeshOptions {
     pub max_level: u8,
     /// See [`AdaptOptions::max_normal_angle`].
     pub max_normal_angle: f64,
-    /// See [`AdaptOptions::max_sample_ratio`] and [`AdaptOptions::max_feature_level`].
-    pub max_sample_ratio: f64,
-    pub max_feature_level: u8,
+    /// See [`AdaptOptions::max_error_level`].
+    pub max_error_level: u8,
     /// How often the leaves of elements SUS leaves inverted are refined and the mesh mapped
     /// again before giving up.
     pub untangle_retries: usize,
@@ -48,8 +49,9 @@ pub struct MeshOptions {
     pub sus: SusOptions,
 }
 
-/// Default scale-free tolerance on d(T): 2e-7 of the bounding-box diagonal cubed.
-pub const DEFAULT_EPS_REL: f64 = 2e-7;
+/// Default tolerance: the mesh boundary within 0.5 % of the bounding-box diagonal of the
+/// surface (two-sided Hausdorff, guaranteed by the exact bound of [`super::length_error`]).
+pub const DEFAULT_MAX_ERROR_REL: f64 = 5e-3;
 
 impl Default for MeshOptions {
     fn default() -> Self {
@@ -57,12 +59,11 @@ impl Default for MeshOptions {
         // elements, pinned by folded boundary faces, go only once boundary nodes slide.
         let sus = SusOptions { max_sweeps: 300, stall_sweeps: 40, ..SusOptions::default() };
         MeshOptions {
-            tolerance: Tolerance::Relative(DEFAULT_EPS_REL),
+            tolerance: Tolerance::LengthRelative(DEFAULT_MAX_ERROR_REL),
             min_level: 9,
             max_level: 30,
             max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE,
-            max_sample_ratio: DEFAULT_MAX_SAMPLE_RATIO,
-            max_feature_level: 60,
+            max_error_level: 60,
             untangle_retries: 3,
             map_attempts: 3,
             sus,
@@ -71,15 +72,15 @@ impl Default for MeshOptions {
 }
 
 impl MeshOptions {
-    /// The refinement's options at absolute tolerance `eps`.
+    /// The refinement's options at absolute tolerance `eps` (a length or a volume, as
+    /// `self.tolerance` is).
     pub fn adapt(&self, eps: f64) -> AdaptOptions {
         AdaptOptions {
-            eps,
+            bound: if self.tolerance.is_length() { FaceBound::Length(eps) } else { FaceBound::Volume(eps) },
             min_level: self.min_level,
             max_level: self.max_level,
             max_normal_angle: self.max_normal_angle,
-            max_sample_ratio: self.max_sample_ratio,
-            max_feature_level: self.max_feature_level,
+            max_error_level: self.max_error_level,
         }
     }
 }
@@ -101,10 +102,6 @@ pub fn uniform_levels(min_level: u32, cubes: &[[i32; 3]]) -> u32 {
 
 /// Default bound on how far a mapped boundary face may turn from its mapped children.
 pub const DEFAULT_MAX_NORMAL_ANGLE: f64 = 120.0;
-
-/// Default bound on the distance of an input vertex from the mapped face over it, in units
-/// of the face's longest edge.
-pub const DEFAULT_MAX_SAMPLE_RATIO: f64 = 1.0;
 
 /// Wall-clock seconds of each stage.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -133,8 +130,13 @@ pub struct MeshOutput {
     /// #T forest element id of the leaf each tetrahedron lies in (the chord layer's map back
     /// to the forest, for marking leaves from the output mesh).
     pub leaf_of_tet: Vec<u32>,
+    /// The tolerance, absolute (a length, or a volume for d(T)).
     pub eps: f64,
     pub adapt: AdaptStats,
+    /// The largest exact distance e(F) between a face of the output's boundary and the surface
+    /// over it ([`super::length_error`]): a bound on the two-sided Hausdorff distance (an
+    /// estimate for an analytic map, see [`ErrorIndex::exact`]).
+    pub hausdorff_bound: f64,
     pub forest_leaves: usize,
     pub chord_splits: usize,
     /// Local refinements around elements left inverted before SUS succeeded.
@@ -245,16 +247,20 @@ fn in_own_frame<T>(
     let local = frame.surface_to_local(v, f);
     let s = frame.scale;
     let mut local_opts = *opts;
-    if let Tolerance::Absolute(e) = opts.tolerance {
-        local_opts.tolerance = Tolerance::Absolute(e / (s * s * s));
+    match opts.tolerance {
+        Tolerance::Absolute(e) => local_opts.tolerance = Tolerance::Absolute(e / (s * s * s)),
+        Tolerance::Length(e) => local_opts.tolerance = Tolerance::Length(e / s),
+        _ => {}
     }
     let (extra, mut out) = mesh(&local, &frame, &local_opts)?;
     for p in out.points.iter_mut().chain(out.parametric.iter_mut()) {
         *p = frame.to_user(*p);
     }
-    out.eps *= s * s * s;
-    out.adapt.max_distance *= s * s * s;
+    let unit = s.powi(opts.tolerance.dimension());
+    out.eps *= unit;
+    out.adapt.max_distance *= unit;
     out.hausdorff = (out.hausdorff.0 * s, out.hausdorff.1 * s);
+    out.hausdorff_bound *= s;
     out.diagonal = bbox_diagonal(v);
     out.cube_origin = frame.to_user(out.cube_origin);
     out.cube_edge *= s;
@@ -316,13 +322,16 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let cube = Polycube::new(map.domain().cubes())?;
     let mut forest = cube.forest();
     let adapt_opts = AdaptOptions { min_level: uniform_levels(opts.min_level, map.domain().cubes()), ..opts.adapt(eps) };
-    let adapt = refine_to_tolerance(&mut forest, map, &adapt_opts, &mut |r, n| progress("refine", r, n))?;
+    let index = ErrorIndex::new(map);
+    let mut adapt = refine_to_tolerance(&mut forest, map, &index, &adapt_opts, &mut |r, n| progress("refine", r, n))?;
+    // A length tolerance holds through SUS too: slides that would take a face beyond it are refused.
+    let bound = opts.tolerance.is_length().then_some((&index, eps));
     times.refine = t.elapsed().as_secs_f64();
     let mut retries = 0;
     let mut best_left: Option<usize> = None;
     let mut guard = SlideGuard::CubeFaces;
     loop {
-        let attempt = map_and_untangle(map, &forest, opts, guard, &mut times, progress)?;
+        let attempt = map_and_untangle(map, &forest, opts, guard, bound, &mut times, progress)?;
         if attempt.outcome.valid() {
             // In the output's own coordinates, so rounding cannot flip a thin parametric element.
             let t = Instant::now();
@@ -331,7 +340,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
             times.sus += t.elapsed().as_secs_f64();
             match parametric {
                 Ok(parametric) => {
-                    break finish(map, attempt, parametric, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress, forest);
+                    break finish(map, &index, attempt, parametric, surface_v, surface_f, diagonal, eps, adapt, retries, times, t_all, progress, forest);
                 }
                 // Slides that no inner-node move can follow in the cube (seen next to a cube
                 // corner): slide again, guarding every parametric element as they go.
@@ -365,6 +374,10 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
             return Err(MeccanoError::UntanglingFailed { inverted: left, tets: attempt.tets.len(), why: "their leaves are at the level cap".into() });
         }
         forest.refine_times(&stuck, 3, &mut ())?;
+        // The new faces are measured again (a child's distance can exceed its parent's).
+        let rounds = adapt.rounds;
+        adapt = refine_to_tolerance(&mut forest, map, &index, &AdaptOptions { min_level: 0, ..adapt_opts }, &mut |_, _| {})?;
+        adapt.rounds += rounds;
         retries += 1;
         times.refine += t.elapsed().as_secs_f64();
         progress("refine", retries, forest.n_leaves());
@@ -372,7 +385,8 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
 }
 
 /// One mapping of the forest's leaf mesh: chord layer, Pi on the boundary nodes, harmonic
-/// relocation, SUS (valid or not; see `outcome`).
+/// relocation, SUS (valid or not; see `outcome`). With `bound` (the error index and a length),
+/// SUS keeps every boundary face within that distance of the surface.
 pub struct Attempt {
     /// #P meccano positions after SUS (boundary nodes slid in their faces and edges).
     pub unit: Vec<Point3>,
@@ -394,6 +408,7 @@ pub fn map_and_untangle(
     forest: &crate::bisection::Forest,
     opts: &MeshOptions,
     guard: SlideGuard,
+    bound: Option<(&ErrorIndex, f64)>,
     times: &mut StageTimes,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Attempt> {
@@ -434,7 +449,8 @@ pub fn map_and_untangle(
 
     // SUS, boundary nodes sliding on the surface in their cube-face coordinates.
     let t = Instant::now();
-    let chart = MeccanoChart::new(map, &unit, &tets, &boundary, guard)?;
+    let mut chart = MeccanoChart::new(map, &unit, &tets, &boundary, guard)?;
+    chart.bound = bound;
     let outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
     times.sus += t.elapsed().as_secs_f64();
     progress("sus", 1, 1);
@@ -447,6 +463,7 @@ pub fn map_and_untangle(
 #[allow(clippy::too_many_arguments)]
 fn finish(
     map: &dyn BoundaryMap,
+    index: &ErrorIndex,
     attempt: Attempt,
     parametric: Vec<Point3>,
     surface_v: &[Point3],
@@ -469,6 +486,7 @@ fn finish(
     let report = mesh_report(&mesh, false);
     let (surf_v, surf_f) = boundary_surface(&mesh.points, &mesh.tets);
     let hausdorff = sampled_hausdorff(&surf_v, &surf_f, surface_v, surface_f);
+    let hausdorff_bound = boundary_bound(index, &unit, &mesh.points, &mesh.tets)?;
     times.report = t.elapsed().as_secs_f64();
     times.total = t_all.elapsed().as_secs_f64();
     progress("report", 1, 1);
@@ -480,6 +498,7 @@ fn finish(
         leaf_of_tet,
         eps,
         adapt,
+        hausdorff_bound,
         forest_leaves,
         chord_splits,
         untangle_retries,
@@ -531,6 +550,9 @@ pub struct MeccanoChart<'a> {
     faces: Vec<Vec<([u32; 3], Point3)>>,
     /// With `SlideGuard::ParametricTets`: each node's tetrahedra, which must stay positive.
     guarded_tets: Option<Submeshes>,
+    /// The error index and a length: a slide must keep each of the node's boundary faces within
+    /// it of the surface (e(F), [`ErrorIndex::face_error`]).
+    pub bound: Option<(&'a ErrorIndex<'a>, f64)>,
 }
 
 impl<'a> MeccanoChart<'a> {
@@ -572,7 +594,7 @@ impl<'a> MeccanoChart<'a> {
         }
         let unit = unit.iter().map(|q| q.map(|c| AtomicU64::new(c.to_bits()))).collect();
         let guarded_tets = if guard == SlideGuard::ParametricTets { Some(Submeshes::new(boundary.len(), tets)?) } else { None };
-        Ok(MeccanoChart { map, free, place, unit, faces, guarded_tets })
+        Ok(MeccanoChart { map, free, place, unit, faces, guarded_tets, bound: None })
     }
 
     /// The unit-cube point of a sliding node at parameter u.
@@ -616,12 +638,35 @@ impl BoundaryChart for MeccanoChart<'_> {
         self.map.map_point(q).ok()
     }
 
+    fn accepts(&self, node: u32, u: [f64; 2]) -> bool {
+        let Some((index, tol)) = self.bound else { return true };
+        let q = self.cube_point(node, u);
+        let at = |v: u32| if v == node { q } else { self.unit_of(v) };
+        self.faces[node as usize].iter().all(|(f, _)| {
+            let tri = f.map(at);
+            match tri.map(|x| self.map.map_point(x)) {
+                [Ok(a), Ok(b), Ok(c)] => index.face_error(tri, [a, b, c]).is_ok_and(|e| e <= tol),
+                _ => false,
+            }
+        })
+    }
+
     fn moved(&self, node: u32, u: [f64; 2]) {
         let q = self.cube_point(node, u);
         for k in 0..3 {
             self.unit[node as usize][k].store(q[k].to_bits(), Mem::Relaxed);
         }
     }
+}
+
+/// The largest exact distance e(F) over the boundary faces of a mesh whose boundary nodes lie
+/// at meccano points `unit` and solid points `points` (the mesh as built, boundary placed as
+/// it is): the bound on the two-sided Hausdorff distance between its boundary and the surface.
+pub fn boundary_bound(index: &ErrorIndex, unit: &[Point3], points: &[Point3], tets: &[[u32; 4]]) -> Result<f64> {
+    use rayon::prelude::*;
+    let faces = boundary_faces(tets);
+    let e: Vec<f64> = faces.par_iter().map(|f| index.face_error(f.map(|v| unit[v as usize]), f.map(|v| points[v as usize]))).collect::<Result<_>>()?;
+    Ok(e.into_iter().fold(0.0, f64::max))
 }
 
 /// The boundary surface of a tetrahedral mesh with only its own vertices (compacted).

@@ -86,4 +86,8 @@ impl BoundaryMap for SurfaceMap {
     fn cube(&self) -> (Point3, f64) {
         (self.origin, self.edge)
     }
+
+    fn pieces(&self) -> Option<crate::param::boundary_map::MapPieces<'_>> {
+        Some(crate::param::boundary_map::MapPieces { meccano: &self.uvw, surface: &self.v, triangles: &self.f })
+    }
 }

@@ -45,13 +45,22 @@ pub trait BoundaryMap: Sync {
         [0, 1, 2].map(|k| origin[k] + edge * q[k])
     }
 
-    /// Surface points whose preimages are known, as (unit-cube point, surface point): for a
-    /// triangulated surface its vertices. Refinement measures d(T) at those inside T too, so
-    /// a feature that falls between T's Gauss points (a thin ear squeezed into a corner of
-    /// the parameter domain) is not missed. Analytic maps have none.
-    fn samples(&self) -> Vec<(Point3, Point3)> {
-        Vec::new()
+    /// The pieces of a piecewise linear map: each vertex's meccano point and surface point, and
+    /// the triangles Pi is linear on (each in one plane of the meccano's boundary). The
+    /// refinement measures the exact distance between a mapped boundary face and the surface
+    /// from them ([`crate::mesher::length_error`]); analytic maps have none.
+    fn pieces(&self) -> Option<MapPieces<'_>> {
+        None
     }
+}
+
+/// A piecewise linear map's data (see [`BoundaryMap::pieces`]): meccano #V by 3, surface #V by 3,
+/// triangles #F by 3.
+#[derive(Debug, Clone, Copy)]
+pub struct MapPieces<'a> {
+    pub meccano: &'a [Point3],
+    pub surface: &'a [Point3],
+    pub triangles: &'a [[u32; 3]],
 }
 
 /// The unit direction from the unit cube's centre to a point of its boundary, for the analytic
@@ -272,8 +281,8 @@ impl BoundaryMap for super::CubeMap {
         (self.origin, self.edge)
     }
 
-    fn samples(&self) -> Vec<(Point3, Point3)> {
-        self.uvw.iter().copied().zip(self.v.iter().copied()).collect()
+    fn pieces(&self) -> Option<MapPieces<'_>> {
+        Some(MapPieces { meccano: &self.uvw, surface: &self.v, triangles: &self.f })
     }
 }
 
@@ -295,7 +304,7 @@ impl BoundaryMap for crate::param::polycube_map::PolycubeMap {
         (self.origin, self.edge)
     }
 
-    fn samples(&self) -> Vec<(Point3, Point3)> {
-        self.q.iter().copied().zip(self.v.iter().copied()).collect()
+    fn pieces(&self) -> Option<MapPieces<'_>> {
+        Some(MapPieces { meccano: &self.q, surface: &self.v, triangles: &self.f })
     }
 }

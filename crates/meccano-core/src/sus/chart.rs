@@ -53,6 +53,13 @@ pub trait BoundaryChart: Sync {
     /// here; the default ignores it.
     fn moved(&self, _node: u32, _u: [f64; 2]) {}
 
+    /// Whether the node may end a sweep at parameter `u` (checked once per move, after the
+    /// optimiser chose it; `point` is checked at every trial). The meccano chart refuses a
+    /// position that takes a boundary face beyond the distance bound. The default accepts all.
+    fn accepts(&self, _node: u32, _u: [f64; 2]) -> bool {
+        true
+    }
+
     /// Finite-difference step in parameter units for the default `jacobian`.
     fn fd_step(&self) -> f64 {
         1e-7

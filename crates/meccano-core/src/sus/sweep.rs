@@ -276,11 +276,23 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
                         let r = minimise(&p, u, h, &opts.newton);
+                        // A move the chart refuses is halved towards u while it stays admissible.
+                        let mut y = r.y;
+                        for _ in 0..4 {
+                            if y == u || chart.accepts(v, y) {
+                                break;
+                            }
+                            y = [0.5 * (u[0] + y[0]), 0.5 * (u[1] + y[1])];
+                            if !p.admissible(&y) {
+                                return None;
+                            }
+                        }
                         // An unmoved node keeps its coordinates (not the chart's re-evaluation).
-                        if r.y == u {
+                        if y == u || !chart.accepts(v, y) {
                             return None;
                         }
-                        Some((v, chart.point(v, r.y)?, Some(r.y), r.moved / h))
+                        let moved = if y == r.y { r.moved } else { norm(sub(chart.point(v, y)?, pts[v as usize])) };
+                        Some((v, chart.point(v, y)?, Some(y), moved / h))
                     } else {
                         let x0 = pts[v as usize];
                         let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
