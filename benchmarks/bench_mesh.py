@@ -85,10 +85,12 @@ def default_survey():
     meshed = {}
     for surface in sorted(DATA.glob("*.obj")):
         s = meccano.read_surface(surface, self_intersections=False, strict=False)
-        extra = [] if s.valid else ["--fill-holes"]
+        # Holes are closed (the "made valid by --fill-holes"); genus > 0 takes the polycube path.
+        extra = ["--fill-holes"] if any(d["kind"] == "boundary_loop" for d in s.report["defects"]) else []
         rep, wall = run_meccano(surface, None, extra)
         if "failed" in rep:
-            print(f"default {surface.stem} {' '.join(extra)}: not meshed ({rep['failed']})")
+            kinds = ", ".join(sorted({d["kind"] for d in s.report["defects"]}))
+            print(f"default {surface.stem} {' '.join(extra)}: not meshed ({kinds}: {rep['failed']})")
             continue
         meshed[surface.stem] = rep
         print(f"default {surface.stem} {' '.join(extra)}: {rep['tets']} tets, min q1 {rep['q1']['min']:.4f}, "

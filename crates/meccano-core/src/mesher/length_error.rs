@@ -219,7 +219,7 @@ mod tests {
         assert!(seen <= e + 1e-12 && seen > 0.9 * e, "sampled {seen}, bound {e}");
         // A sliver that holds no map vertex but crosses the spike's fan: the largest error is
         // where its edges cross the fan's edges, and dense sampling never exceeds it.
-        let cut = [[0.3256, 0.0, 1.0], [0.3259, 0.0, 1.0], [0.3258, 0.99, 1.0]];
+        let cut = [[0.3256, 0.01, 1.0], [0.3259, 0.01, 1.0], [0.3258, 0.99, 1.0]];
         let e2 = index.face_error(cut, pi(cut)).unwrap();
         let seen2 = sampled(&map, cut, pi(cut), 600);
         assert!(e2 > 0.1 && seen2 <= e2 + 1e-12 && seen2 > 0.95 * e2, "sampled {seen2}, bound {e2}");
