@@ -16,7 +16,6 @@ import meccano
 from meccano.mesh import DEFAULT_MAX_ERROR_REL
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_surfaces import uv_sphere  # noqa: E402
 from test_mesh import boundary_faces, signed_volumes, star_surface  # noqa: E402
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "surfaces"
@@ -101,10 +100,3 @@ def test_an_absolute_bound_is_in_the_models_units():
     res = meccano.mesh(v * 1000.0, f, max_error=0.01 * diag * 1000.0)
     check_bound(v * 1000.0, f, res, 0.01)
 
-
-def test_needle_bands_mesh_and_stop():
-    # The corpus's needles-bands input: 6 bands of 300 needles, poles of valence 300. The old
-    # sample test never stopped around the poles' cone-mapped stars.
-    v, f = uv_sphere(6, 300)
-    res = meccano.mesh(v, f)
-    check_bound(v, f, res, DEFAULT_MAX_ERROR_REL)

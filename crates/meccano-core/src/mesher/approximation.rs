@@ -7,7 +7,7 @@ use crate::error::{MeccanoError, Result};
 use crate::geometry::{cross, dot, sub, Point3};
 
 /// Barycentric coordinates of the 7-point Gauss rule on a triangle (degree 5, Dunavant).
-const GAUSS_7: [[f64; 3]; 7] = [
+pub(crate) const GAUSS_7: [[f64; 3]; 7] = [
     [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
     [0.059_715_871_789_770, 0.470_142_064_105_115, 0.470_142_064_105_115],
     [0.470_142_064_105_115, 0.059_715_871_789_770, 0.470_142_064_105_115],

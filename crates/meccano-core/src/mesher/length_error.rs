@@ -14,6 +14,7 @@
 //! A map without pieces (an analytic one) is measured at sample points of F instead (the 7
 //! Gauss points, the edge midpoints): an estimate, not a bound.
 
+use super::approximation::GAUSS_7;
 use crate::geometry::{norm, sub, Point3};
 use crate::param::boundary_map::BoundaryMap;
 use crate::error::Result;
@@ -126,11 +127,17 @@ impl<'a> ErrorIndex<'a> {
                     if den == 0.0 {
                         continue; // parallel: where they overlap, the ends are vertices or corners
                     }
-                    let w = sub2(e0, x[j]);
-                    let (s, r) = (cross2(w, d2) / den, cross2(w, d1) / den);
-                    if (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&r) {
+                    let s = cross2(sub2(e0, x[j]), d2) / den;
+                    if !(0.0..=1.0).contains(&s) {
+                        continue;
+                    }
+                    // The crossing as a point of the map edge, where Pi is exact; L there by F's
+                    // barycentric coordinates, so a nearly parallel pair (an ill-conditioned s)
+                    // still gives a true value of |Pi - L| at a point of F, or is left out.
+                    let l = bary([x[j][0] + s * d1[0], x[j][1] + s * d1[1]]);
+                    if l.iter().all(|&w| w >= -1e-9) {
                         let pi = lerp(self.surface[t[j] as usize], self.surface[t[k] as usize], s);
-                        e = e.max(norm(sub(pi, lerp(p[m], p[(m + 1) % 3], r))));
+                        e = e.max(norm(sub(pi, at(l))));
                     }
                 }
             }
@@ -140,20 +147,9 @@ impl<'a> ErrorIndex<'a> {
 
     /// The analytic map's estimate: |Pi - L| at the 7 Gauss points and the edge midpoints.
     fn sampled_error(&self, tri: [Point3; 3], p: [Point3; 3]) -> Result<f64> {
-        const W: [[f64; 3]; 10] = [
-            [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
-            [0.059_715_871_789_770, 0.470_142_064_105_115, 0.470_142_064_105_115],
-            [0.470_142_064_105_115, 0.059_715_871_789_770, 0.470_142_064_105_115],
-            [0.470_142_064_105_115, 0.470_142_064_105_115, 0.059_715_871_789_770],
-            [0.797_426_985_353_087, 0.101_286_507_323_456, 0.101_286_507_323_456],
-            [0.101_286_507_323_456, 0.797_426_985_353_087, 0.101_286_507_323_456],
-            [0.101_286_507_323_456, 0.101_286_507_323_456, 0.797_426_985_353_087],
-            [0.5, 0.5, 0.0],
-            [0.0, 0.5, 0.5],
-            [0.5, 0.0, 0.5],
-        ];
+        const MIDPOINTS: [[f64; 3]; 3] = [[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5]];
         let mut e: f64 = 0.0;
-        for w in W {
+        for w in GAUSS_7.iter().chain(&MIDPOINTS) {
             let comb = |q: &[Point3; 3]| [0, 1, 2].map(|k| w[0] * q[0][k] + w[1] * q[1][k] + w[2] * q[2][k]);
             e = e.max(norm(sub(self.map.map_point(comb(&tri))?, comb(&p))));
         }

@@ -369,7 +369,10 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         let mut stuck: Vec<u32> = attempt.outcome.inverted.iter().enumerate().filter(|(_, &b)| b).map(|(t, _)| attempt.leaf_of_tet[t]).collect();
         stuck.sort_unstable();
         stuck.dedup();
-        stuck.retain(|&e| forest.is_leaf(e) && forest.level(e) + 3 <= opts.max_level);
+        // The length test refines below max_level where the map squeezes the surface (the poles
+        // of a needle fan): elements pinned there are refined up to its own cap.
+        let cap = if opts.tolerance.is_length() { opts.max_level.max(opts.max_error_level) } else { opts.max_level };
+        stuck.retain(|&e| forest.is_leaf(e) && forest.level(e) + 3 <= cap);
         if stuck.is_empty() {
             return Err(MeccanoError::UntanglingFailed { inverted: left, tets: attempt.tets.len(), why: "their leaves are at the level cap".into() });
         }
