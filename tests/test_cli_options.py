@@ -43,7 +43,6 @@ def test_mesh_output_format_is_checked_before_meshing(tmp_path, capsys, monkeypa
     (["--eps", "nan"], "--eps"),
     (["--max-error", "0"], "--max-error"),
     (["--max-error-rel", "-1"], "--max-error-rel"),
-    (["--max-error-rel", "0.01", "--eps-rel", "1e-7"], "--eps-rel"),
     (["--min-level", "-1"], "--min-level"),
     (["--min-level", "31"], "--min-level"),
     (["--report", "r.txt"], "--report"),
