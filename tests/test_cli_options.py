@@ -99,6 +99,6 @@ def test_the_python_api_raises_option_error():
     import numpy as np
     with pytest.raises(OptionError, match="min-level"):
         meccano.mesh(np.zeros((4, 3)), np.zeros((4, 3), int), min_level=99)
-    with pytest.raises(OptionError, match="not both"):
+    with pytest.raises(OptionError, match="one tolerance at most"):
         meccano.mesh(np.zeros((4, 3)), np.zeros((4, 3), int), eps=1.0, eps_rel=1.0)
     assert issubclass(OptionError, meccano.MeccanoError)
