@@ -223,7 +223,9 @@ def test_cli_meshes_genus_one_with_an_automatic_polycube(tmp_path):
     v, f, _ = toroid_torus(6)
     src = tmp_path / "torus.obj"
     meshio.write(src, meshio.Mesh(v, [("triangle", f)]))
-    r = run_cli("mesh", src, "-o", tmp_path / "x.vtu", "--min-level", "3")
+    # d(T): at the default 0.5 % bound this coarse polycube torus is left with 4 of 91,456
+    # elements inverted (docs/parts/mesher.md, Not done); this test is about the polycube path.
+    r = run_cli("mesh", src, "-o", tmp_path / "x.vtu", "--min-level", "3", "--eps-rel", "2e-7")
     assert r.returncode == 0, r.stderr
     assert "polycube: 12 cubes, genus 1" in r.stdout and (tmp_path / "x.vtu").exists()
     # the build is a stage of its own, not hidden in the intake
