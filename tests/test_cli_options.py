@@ -41,7 +41,8 @@ def test_mesh_output_format_is_checked_before_meshing(tmp_path, capsys, monkeypa
 @pytest.mark.parametrize("extra, needle", [
     (["--eps-rel", "-1"], "--eps-rel"),
     (["--eps", "nan"], "--eps"),
-    (["--feature-ratio", "0"], "--feature-ratio"),
+    (["--max-error", "0"], "--max-error"),
+    (["--max-error-rel", "-1"], "--max-error-rel"),
     (["--min-level", "-1"], "--min-level"),
     (["--min-level", "31"], "--min-level"),
     (["--report", "r.txt"], "--report"),
@@ -98,6 +99,6 @@ def test_the_python_api_raises_option_error():
     import numpy as np
     with pytest.raises(OptionError, match="min-level"):
         meccano.mesh(np.zeros((4, 3)), np.zeros((4, 3), int), min_level=99)
-    with pytest.raises(OptionError, match="not both"):
+    with pytest.raises(OptionError, match="one tolerance at most"):
         meccano.mesh(np.zeros((4, 3)), np.zeros((4, 3), int), eps=1.0, eps_rel=1.0)
     assert issubclass(OptionError, meccano.MeccanoError)
