@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 import meccano
-from meccano.mesh import DEFAULT_MAX_ERROR_REL
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_mesh import boundary_faces, signed_volumes, star_surface  # noqa: E402
+
+BOUND_REL = 5e-3  # the 0.5 % of the diagonal
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "surfaces"
 
@@ -80,10 +81,10 @@ def check_bound(v, f, res, tol):
 
 
 @pytest.mark.parametrize("name", ["nefertiti", "spot", "fandisk", "stanford-bunny"])
-def test_the_default_bound_holds_on_every_bundled_surface(name):
+def test_the_bound_of_half_a_percent_holds_on_every_bundled_surface(name):
     s = meccano.read_surface(DATA / f"{name}.obj", fill_holes=name == "stanford-bunny", self_intersections=False)
-    res = meccano.mesh(s.vertices, s.faces)
-    check_bound(s.vertices, s.faces, res, DEFAULT_MAX_ERROR_REL)
+    res = meccano.mesh(s.vertices, s.faces, max_error_rel=BOUND_REL)
+    check_bound(s.vertices, s.faces, res, BOUND_REL)
 
 
 # cylinder_on_box is left out: at 1e-2 its mesh cannot be untangled (39,939 of 120,976 elements

@@ -25,9 +25,10 @@ from .quality import quality_report, tet_quality
 from .polycube import PolycubeMapError, build_polycube, named
 from .surface import DEFAULT_MERGE_TOLERANCE, check_surface
 
-#: Default tolerance: the mesh boundary within DEFAULT_MAX_ERROR_REL * (bounding-box diagonal) of
-#: the surface, both ways (a guaranteed bound on the two-sided Hausdorff distance).
-DEFAULT_MAX_ERROR_REL = 5e-3
+#: Default tolerance: the paper's d(T) <= DEFAULT_EPS_REL * (bounding-box diagonal)^3. A
+#: guaranteed distance is max_error_rel (0.5 %: ``max_error_rel=5e-3``); not the default yet, as
+#: it costs quality on some solids (docs/parts/mesher.md).
+DEFAULT_EPS_REL = 2e-7
 STAGES = ("param", "refine", "chords", "map", "relocate", "sus", "report")
 
 
@@ -84,7 +85,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     (a guaranteed bound on the two-sided Hausdorff distance, in the model's units); max_error_rel:
     the same relative to the bounding-box diagonal. eps, eps_rel instead: the paper's d(T) (a
     volume, or relative to the cube of the diagonal), which bounds no distance. At most one of
-    the four; none gives max_error_rel = DEFAULT_MAX_ERROR_REL. ``report["hausdorff_bound_rel"]``
+    the four; none gives eps_rel = DEFAULT_EPS_REL. ``report["hausdorff_bound_rel"]``
     is the bound measured on the mesh built, ``report["hausdorff_rel"]`` the distance sampled.
     fill_holes: close holes first (as ``meccano check --fill-holes``).
     min_level: uniform bisections before adapting (3 per halving; 9 = 8 cubes per side).

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import options
 from ..io import atomic_output, write_tet_mesh
-from ..mesh import DEFAULT_MAX_ERROR_REL, mesh
+from ..mesh import DEFAULT_EPS_REL, mesh
 from ..polycube import PolycubeError
 from ..report import format_quality_table
 from ..options import MAX_LEVEL, MESH_OUTPUT_FORMATS, mesh_options
@@ -42,11 +42,10 @@ def add_mesh_options(p):
                      help="guaranteed bound on the distance between the mesh boundary and the surface (two-sided "
                           "Hausdorff), in the model's units")
     tol.add_argument("--max-error-rel", type=float, metavar="R",
-                     help="the same relative to the bounding-box diagonal "
-                          f"(default {DEFAULT_MAX_ERROR_REL:g}: within {100 * DEFAULT_MAX_ERROR_REL:g}%% of the diagonal)")
-    tol.add_argument("--eps", type=float, help="instead: absolute tolerance on the paper's d(T) (a volume)")
+                     help="the same relative to the bounding-box diagonal (0.005: within 0.5%% of the diagonal)")
+    tol.add_argument("--eps", type=float, help="absolute tolerance on the paper's d(T) (a volume)")
     tol.add_argument("--eps-rel", type=float,
-                     help="instead: d(T) relative to the bounding-box diagonal cubed (the paper's tolerance, e.g. 2e-7)")
+                     help=f"the paper's d(T) relative to the bounding-box diagonal cubed (default {DEFAULT_EPS_REL:g})")
     p.add_argument("--fill-holes", action="store_true", help="close the surface's holes first")
     p.add_argument("--min-level", type=int, default=9,
                    help=f"uniform bisections before adapting, 0 to {MAX_LEVEL} (default 9)")

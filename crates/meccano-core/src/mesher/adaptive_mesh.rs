@@ -76,7 +76,10 @@ pub struct RepairOptions {
     /// Smooth the new nodes of every adapt (a surface mesh only), before the repair.
     pub smooth_new: bool,
     /// With `smooth_new`, the old nodes within this many rings of the new ones move too (their
-    /// moves are logged, so the coarsening that follows puts them back). 0: new nodes alone.
+    /// moves are logged, so the coarsening that follows puts them back). 0, the default: new
+    /// nodes alone. 1 raised the bunny heat run's lowest mean q1 (drop 0.046 -> 0.028) but on
+    /// another initial bunny mesh (18,858 tets) lowered the 20-cycle test's min q1 to 0.81 of the
+    /// initial (0.94 with 0): SUS's objective does not protect the minimum.
     pub smooth_old_rings: usize,
     /// Sweeps of that smoothing (bunny run to t = 4, mean q1 drop / adapt seconds: 3 sweeps
     /// -0.033, 6 sweeps -0.028, 12 sweeps -0.026 at 1.5x the adapt time of 6).
@@ -86,7 +89,7 @@ pub struct RepairOptions {
 
 impl Default for RepairOptions {
     fn default() -> Self {
-        RepairOptions { repair_q1: 0.0, rings: 2, rounds: 2, smooth_new: true, smooth_old_rings: 1, smooth_sweeps: 6, sus: SusOptions { max_sweeps: 12, stall_sweeps: 6, ..SusOptions::default() } }
+        RepairOptions { repair_q1: 0.0, rings: 2, rounds: 2, smooth_new: true, smooth_old_rings: 0, smooth_sweeps: 6, sus: SusOptions { max_sweeps: 12, stall_sweeps: 6, ..SusOptions::default() } }
     }
 }
 

@@ -49,9 +49,11 @@ pub struct MeshOptions {
     pub sus: SusOptions,
 }
 
-/// Default tolerance: the mesh boundary within 0.5 % of the bounding-box diagonal of the
-/// surface (two-sided Hausdorff, guaranteed by the exact bound of [`super::length_error`]).
-pub const DEFAULT_MAX_ERROR_REL: f64 = 5e-3;
+/// Default tolerance: the paper's d(T) <= 2e-7 x (bounding-box diagonal)^3. The length bound
+/// (`Tolerance::LengthRelative`, 0.5 % of the diagonal guaranteed) is not the default yet: at
+/// 0.5 % it costs quality (nefertiti min q1 0.31 -> 0.18, polycube torus 0.37 -> 0.07) and the
+/// torus with a varying tube does not untangle (docs/parts/mesher.md).
+pub const DEFAULT_EPS_REL: f64 = 2e-7;
 
 impl Default for MeshOptions {
     fn default() -> Self {
@@ -59,7 +61,7 @@ impl Default for MeshOptions {
         // elements, pinned by folded boundary faces, go only once boundary nodes slide.
         let sus = SusOptions { max_sweeps: 300, stall_sweeps: 40, ..SusOptions::default() };
         MeshOptions {
-            tolerance: Tolerance::LengthRelative(DEFAULT_MAX_ERROR_REL),
+            tolerance: Tolerance::Relative(DEFAULT_EPS_REL),
             min_level: 9,
             max_level: 30,
             max_normal_angle: DEFAULT_MAX_NORMAL_ANGLE,
