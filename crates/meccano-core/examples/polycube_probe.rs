@@ -82,9 +82,6 @@ fn main() {
     if let Ok(a) = std::env::var("MAX_ANGLE") {
         opts.max_normal_angle = a.parse().unwrap();
     }
-    if let Ok(a) = std::env::var("SAMPLE_RATIO") {
-        opts.max_sample_ratio = a.parse().unwrap();
-    }
     if let Ok(a) = std::env::var("MAX_LEVEL") {
         opts.max_level = a.parse().unwrap();
     }
@@ -94,7 +91,8 @@ fn main() {
         min_level: meccano_core::mesher::pipeline::uniform_levels(opts.min_level, &cubes),
         ..opts.adapt(eps)
     };
-    let st = refine_to_tolerance(&mut forest, &map, &aopts, &mut |_, _| {}).unwrap();
+    let index = meccano_core::mesher::length_error::ErrorIndex::new(&map);
+    let st = refine_to_tolerance(&mut forest, &map, &index, &aopts, &mut |_, _| {}).unwrap();
     println!("refined: {} leaves, {st:?}", forest.n_leaves());
     let mut hist = std::collections::BTreeMap::new();
     for l in forest.leaves() {
@@ -106,6 +104,7 @@ fn main() {
         &forest,
         &opts,
         SlideGuard::CubeFaces,
+        None,
         &mut StageTimes::default(),
         &mut |_, _, _| {},
     )
