@@ -7,7 +7,7 @@ use meccano_core::mesher::adaptive_mesh::AdaptiveMesh;
 use meccano_core::mesher::approximation::Tolerance;
 use meccano_core::param::polycube::PolycubeBoundary;
 use meccano_core::param::polycube_map::{check_genus, PolycubeMap, PolycubePlacement};
-use meccano_core::mesher::pipeline::{self, MeshOptions, DEFAULT_EPS_REL};
+use meccano_core::mesher::pipeline::{self, MeshOptions};
 use meccano_core::sus::StopReason;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -16,8 +16,8 @@ use pyo3::types::PyDict;
 
 /// Meshes the solid bounded by a checked surface (V #V by 3, F #F by 3, outward).
 /// One tolerance at most: `eps` absolute or `eps_rel` relative on d(T), `max_error` absolute or
-/// `max_error_rel` relative (to the diagonal) on the distance to the surface; none = the default
-/// distance;
+/// `max_error_rel` relative (to the diagonal) on the distance to the surface; none = the core's
+/// default (`MeshOptions::default().tolerance`);
 /// `progress(stage, done, total)` is called with the GIL as the stages advance.
 /// Returns a dict of arrays (points, tets, parametric, boundary, leaf_of_tet) and statistics.
 #[pyfunction]
@@ -103,7 +103,7 @@ fn output_dict<'py>(py: Python<'py>, out: &pipeline::MeshOutput) -> PyResult<Bou
 /// `tol` is (eps, eps_rel, max_error, max_error_rel), at most one given.
 fn mesh_options(tol: [Option<f64>; 4], min_level: u32, max_level: u8, max_sweeps: usize) -> PyResult<MeshOptions> {
     let tolerance = match tol {
-        [None, None, None, None] => Tolerance::Relative(DEFAULT_EPS_REL),
+        [None, None, None, None] => MeshOptions::default().tolerance,
         [Some(e), None, None, None] => Tolerance::Absolute(e),
         [None, Some(r), None, None] => Tolerance::Relative(r),
         [None, None, Some(e), None] => Tolerance::Length(e),
