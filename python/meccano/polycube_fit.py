@@ -4,10 +4,11 @@
    and B, from corner P to corner Q, is a polycube edge along the third axis k; its ends take
    their k coordinate from the k-chart at P and at Q, so p(C_Q) - p(C_P) has the sign of the
    surface's (Q - P)_k. Per axis these orderings form a difference graph, which must be acyclic;
-   the positions are the area-weighted least-squares fit to each chart's mean coordinate under
-   them (SLSQP), separated by at least 2 % of the diagonal.
+   the positions are the least-squares fit, under them (SLSQP, at least 2 % of the diagonal
+   apart), of the arcs' edges to the arcs' lengths on the surface and of the charts' planes to
+   the mean coordinates under them.
 2. **Grid.** The distinct positions per axis become grid planes; each interval gets
-   round(width / h) unit cubes (h the thinnest interval, but at least the largest extent / 8),
+   round(width / h) unit cubes (h the thinnest interval, but at least the largest extent / 4),
    so that cubes stand for near-cubic cells. Corners are integer points.
 3. **Embedding.** The cubes are the grid cells whose winding number with respect to the face
    polygons is 1, by rays along each of the three axes; every cell must have 0 or 1 and the
@@ -29,6 +30,10 @@ from scipy.sparse.csgraph import dijkstra
 
 from .polycube_label import Layout, LayoutError
 
+#: The arc lengths' share in the face positions' fit (see face_positions): 0 fits the planes to
+#: the charts' mean coordinates alone.
+ARC_WEIGHT = 0.5
+
 
 def _topo_ok(nodes, cons):
     """True if the difference constraints (lo, hi) have no cycle."""
@@ -49,11 +54,20 @@ def _topo_ok(nodes, cons):
     return seen == len(nodes)
 
 
-def face_positions(lay: Layout, v, f, area):
+def face_positions(lay: Layout, v, f, area, arc_weight: float = None):
     """Per chart, the plane position along its axis (dict chart -> float). LayoutError when an arc
-    forces a zero-length edge or the orderings are cyclic."""
+    forces a zero-length edge or the orderings are cyclic.
+
+    Per axis the positions minimise, under the ordering constraints, the sum of two terms: each
+    arc's polycube edge (the difference of the planes at its two ends) against the arc's length
+    on the surface, weighted by that length (share ``arc_weight``), and each chart's plane
+    against the mean coordinate of the surface under it, weighted by area (share
+    1 - ``arc_weight``). The first gives the faces the sides, so the shapes and sizes, of their
+    charts; the second fixes where the planes sit (and alone would put the faces of a solid that
+    is round across an axis well inside it: a chart's mean lies inside its border)."""
     from scipy.optimize import minimize
 
+    arc_weight = ARC_WEIGHT if arc_weight is None else arc_weight
     diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     delta = 0.02 * diag
     k = len(lay.chart_label)
@@ -62,6 +76,7 @@ def face_positions(lay: Layout, v, f, area):
     ca = np.bincount(lay.chart, area, k)
     target = np.array([np.bincount(lay.chart, area * cen[:, axis[c]], k)[c] / ca[c] for c in range(k)])
     cons = [set() for _ in range(3)]
+    lengths = [[] for _ in range(3)]  # per axis: (lower chart, upper chart, the arc's length on the surface)
     for c, d, verts in lay.arcs:
         p, q = verts[0], verts[-1]
         ax = 3 - axis[c] - axis[d]
@@ -69,10 +84,9 @@ def face_positions(lay: Layout, v, f, area):
         cq = [x for x in lay.corners[q] if x not in (c, d)][0]
         if cp == cq:
             raise LayoutError(f"the border of charts {c} and {d} starts and ends on chart {cp}: a zero-length polycube edge")
-        if v[q, ax] >= v[p, ax]:
-            cons[ax].add((cp, cq))
-        else:
-            cons[ax].add((cq, cp))
+        pair = (cp, cq) if v[q, ax] >= v[p, ax] else (cq, cp)
+        cons[ax].add(pair)
+        lengths[ax].append((*pair, float(_cumulative_length(v, verts)[-1])))
     pos = {}
     for ax in range(3):
         nodes = [c for c in range(k) if axis[c] == ax]
@@ -80,18 +94,27 @@ def face_positions(lay: Layout, v, f, area):
             raise LayoutError(f"the charts normal to {'xyz'[ax]} have no consistent order (a cycle of edge directions)")
         idx = {c: i for i, c in enumerate(nodes)}
         t = target[nodes]
-        wgt = ca[nodes] / ca[nodes].sum()
+        wt = (1 - arc_weight) * ca[nodes] / ca[nodes].sum()
         A = np.zeros((len(cons[ax]), len(nodes)))
         for r, (lo, hi) in enumerate(cons[ax]):
             A[r, idx[hi]], A[r, idx[lo]] = 1, -1
+        D = np.zeros((len(lengths[ax]), len(nodes)))  # D x: the arcs' polycube edges
+        for r, (lo, hi, _) in enumerate(lengths[ax]):
+            D[r, idx[hi]], D[r, idx[lo]] = 1, -1
+        ell = np.array([x[2] for x in lengths[ax]])
+        wa = arc_weight * ell / ell.sum() if len(ell) else ell
         x0 = t.copy()
         # a feasible start: longest path from the targets' minimum
         for _ in range(len(nodes)):
             for lo, hi in cons[ax]:
                 x0[idx[hi]] = max(x0[idx[hi]], x0[idx[lo]] + delta)
         if len(cons[ax]):
-            res = minimize(lambda x: (wgt * (x - t) ** 2).sum() / delta**2, x0,
-                           jac=lambda x: 2 * wgt * (x - t) / delta**2, method="SLSQP",
+            def energy(x):
+                return ((wt * (x - t) ** 2).sum() + (wa * (D @ x - ell) ** 2).sum()) / delta**2
+
+            def gradient(x):
+                return 2 * (wt * (x - t) + D.T @ (wa * (D @ x - ell))) / delta**2
+            res = minimize(energy, x0, jac=gradient, method="SLSQP",
                            constraints=[dict(type="ineq", fun=lambda x: (A @ x - delta) / delta, jac=lambda x: A / delta)],
                            options=dict(maxiter=200, ftol=1e-12))
             x = res.x if res.success and (A @ res.x >= 0.999 * delta).all() else x0
