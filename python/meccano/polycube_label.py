@@ -51,8 +51,9 @@ def align_rotation(v, f, samples: int = 400, seed: int = 0):
     total = a.sum()
 
     def cost(mats):
-        m = np.abs(np.einsum("rij,tj->rti", mats, n)).max(axis=2)
-        return ((1 - m) * a).sum(axis=1) / total
+        x = np.abs(np.matmul(n, mats.transpose(0, 2, 1)))  # (R n_t)_i for every turn and triangle
+        m = np.maximum(np.maximum(x[..., 0], x[..., 1]), x[..., 2])
+        return (1 - m) @ a / total
 
     c = v.mean(axis=0)
     _, _, vt = np.linalg.svd((v - c) * np.sqrt(np.bincount(f.ravel(), minlength=len(v)) + 1.0)[:, None],
@@ -132,9 +133,7 @@ def _expand(labels, alpha, data, adj, w, opposite, scale):
     # E(xi, xj) = e00 + (e10 - e00) xi + (0 - e10) xj + (e01 + e10 - e00) (1 - xi) xj
     unary1 = data[:, alpha].copy()
     unary0 = data[np.arange(nt), labels].copy()
-    lin = np.zeros(nt)
-    np.add.at(lin, i, e10 - e00)
-    np.add.at(lin, j, -e10)
+    lin = np.bincount(i, e10 - e00, nt) - np.bincount(j, e10, nt)
     pos = lin > 0
     unary1 += np.where(pos, lin, 0)
     unary0 += np.where(pos, 0, -lin)
@@ -203,15 +202,20 @@ def merge_small(labels, adj, area, min_frac=0.002, min_tris=6):
     return labels
 
 
+def _half_edge_pairs(he, adj: Adjacency, nv: int):
+    """The adjacency pair (edge index) of each half-edge he (#F by 3 by 2), by the sorted edge key."""
+    ekey = adj.edges[:, 0].astype(np.int64) * nv + adj.edges[:, 1]
+    by_key = np.argsort(ekey)
+    hkey = np.minimum(he[..., 0], he[..., 1]).astype(np.int64) * nv + np.maximum(he[..., 0], he[..., 1])
+    return by_key[np.searchsorted(ekey[by_key], hkey)]
+
+
 def flip_ears(labels, f, adj, rounds=30):
     """A triangle with two edges on the border of one neighbouring chart would map to a zero-area
     triangle (its three vertices on one straight polycube edge): it joins that chart."""
     nt = len(labels)
-    tri_edges = [[] for _ in range(nt)]
-    for e, (a, b) in enumerate(adj.pairs):
-        tri_edges[a].append(e)
-        tri_edges[b].append(e)
-    te = np.array(tri_edges)
+    he = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)
+    te = np.sort(_half_edge_pairs(he, adj, int(f.max()) + 1), axis=1)  # each triangle's 3 edges
     for _ in range(rounds):
         chart = charts_of(labels, adj, nt)
         other = np.where(adj.pairs[:, 0][te] == np.arange(nt)[:, None], adj.pairs[:, 1][te], adj.pairs[:, 0][te])
@@ -330,20 +334,15 @@ def analyse(labels, f, adj: Adjacency, nv: int) -> Layout:
         corners[int(x)] = tuple(int(c) for c in cs)
     # chart topology: Euler characteristic and boundary loops
     he = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)  # #F by 3 by 2
-    other_tri = {}
-    for (t0, t1), (a, b) in zip(adj.pairs, adj.edges):
-        other_tri[(t0, a, b)] = t1
-        other_tri[(t1, a, b)] = t0
+    pair = _half_edge_pairs(he, adj, nv)
+    p0, p1 = adj.pairs[pair, 0], adj.pairs[pair, 1]
+    across = chart[np.where(p0 == np.arange(nt)[:, None], p1, p0)]
+    ts, ks = np.nonzero(across != chart[:, None])  # border half-edges, by triangle, then edge
     nxt = [dict() for _ in range(k)]
-    for t in np.flatnonzero(np.isin(np.arange(nt), adj.pairs[border].ravel())):
-        c = chart[t]
-        for a, b in he[t]:
-            key = (a, b) if a < b else (b, a)
-            o = other_tri[(t, key[0], key[1])]
-            if chart[o] != c:
-                if a in nxt[c]:
-                    raise LayoutError(f"chart {c} is pinched at vertex {a}")
-                nxt[c][int(a)] = (int(b), int(chart[o]))
+    for c, a, b, o in zip(chart[ts].tolist(), he[ts, ks, 0].tolist(), he[ts, ks, 1].tolist(), across[ts, ks].tolist()):
+        if a in nxt[c]:
+            raise LayoutError(f"chart {c} is pinched at vertex {a}")
+        nxt[c][a] = (b, o)
     loops = [[] for _ in range(k)]
     arcs = []
     cnt_f = np.bincount(chart, minlength=k)
