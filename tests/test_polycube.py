@@ -267,3 +267,32 @@ def test_graph_cut_source_side_is_the_residual_reach_of_a_maximum_flow():
         resid.eliminate_zeros()
         want = np.sort(breadth_first_order(resid, s, directed=True, return_predecessors=False))
         assert np.array_equal(np.sort(_source_side(tails, heads, caps, s, t)), want)
+
+
+def test_face_positions_give_the_polycube_edges_the_arcs_lengths():
+    """Each arc of a chart layout becomes a polycube edge between two planes: with the arcs in
+    the fit, the edges' lengths are much closer to the arcs' lengths on the surface than with the
+    charts' mean coordinates alone (on a torus, whose round tube puts the corners well inside the
+    charts' mean planes), and the planes stay in the arcs' order."""
+    from meccano import polycube_fit as fit
+    from meccano import polycube_label as lab
+    from meccano.polycube import own_frame
+
+    v, f, _ = toroid_torus(6)
+    v = own_frame(v)
+    adj = lab.adjacency(v, f)
+    _, area = lab.normals_areas(v, f)
+    labels, _ = lab.label(v, f, 1.0, adj)
+    lay = lab.analyse(labels, f, adj, len(v))
+
+    def misfit(arc_weight):
+        pos, delta = fit.face_positions(lay, v, f, area, arc_weight)
+        out = []
+        for c, d, verts in lay.arcs:
+            ax = 3 - lay.chart_label[c] // 2 - lay.chart_label[d] // 2
+            ends = [[x for x in lay.corners[p] if x not in (c, d)][0] for p in (verts[0], verts[-1])]
+            edge = (pos[ends[1]] - pos[ends[0]]) * np.sign(v[verts[-1], ax] - v[verts[0], ax])
+            assert edge >= 0.999 * delta  # the arc's order, at least delta apart
+            out.append(abs(edge - fit._cumulative_length(v, verts)[-1]))
+        return np.mean(out)
+    assert misfit(fit.ARC_WEIGHT) < 0.5 * misfit(0.0)
