@@ -14,8 +14,8 @@
    polygons is 1, by rays along each of the three axes; every cell must have 0 or 1 and the
    three rays must agree (else the polycube overlaps itself).
 4. **Map.** Corners go to their grid points, arcs onto their edges by arc length. Every
-   non-convex or holed face is cut into rectangles (a cut along the face's first axis from each
-   reflex corner to the first border), each cut a shortest path through the chart's interior
+   non-convex or holed face is cut into rectangles (from each reflex corner, the
+   shorter of the two cuts along the face's axes to the first border or earlier cut), each cut a shortest path through the chart's interior
    ending at a corner or at a pinned arc vertex; then one mean value (Floater) solve places every
    other vertex inside its rectangle, which is convex, so the map is one-to-one there.
 
@@ -319,25 +319,32 @@ def vertex_map(lay: Layout, v, f, plane, cpts, polys, keep_off: bool = False):
                 turn = sgn * (din[0] * dout[1] - din[1] * dout[0])
                 if turn >= 0:
                     continue  # convex corner
-                # The cut extends the border edge along u through the corner, turned by
+                # The cut extends one of the two border edges through the corner, turned by
                 # atan(TILT) away from the other border edge: both angles it leaves at the
                 # corner are then below 180 degrees, so the triangle between the cut's first
                 # step and the collinear border edge is never flat, and every piece is convex.
                 # It ends at the first border or earlier cut of the chart.
-                if din[1] == 0:
-                    d, e_other = np.sign(din), np.sign(dout)
-                else:
-                    d, e_other = -np.sign(dout), -np.sign(din)
-                d = d.astype(np.float64) - TILT * e_other
-                best, hit = np.inf, None
-                for a, b, what in edges2d:
-                    m = np.array([d, a - b]).T
-                    det = np.linalg.det(m)
-                    if abs(det) < 1e-12:
-                        continue
-                    t, r = np.linalg.solve(m, a - p)
-                    if 1e-9 < t < best and -1e-12 <= r <= 1 + 1e-12:
-                        best, hit = t, (a, b, what, r)
+                def ray(k):
+                    """The cut along the frame's axis k through the corner, tilted, and where it
+                    first meets a border or an earlier cut: (distance, hit, direction, other)."""
+                    if din[1 - k] == 0:
+                        d, e_other = np.sign(din), np.sign(dout)
+                    else:
+                        d, e_other = -np.sign(dout), -np.sign(din)
+                    d = d.astype(np.float64) - TILT * e_other
+                    best, hit = np.inf, None
+                    for a, b, what in edges2d:
+                        m = np.array([d, a - b]).T
+                        det = np.linalg.det(m)
+                        if abs(det) < 1e-12:
+                            continue
+                        t, r = np.linalg.solve(m, a - p)
+                        if 1e-9 < t < best and -1e-12 <= r <= 1 + 1e-12:
+                            best, hit = t, (a, b, what, r)
+                    return best, hit, d, e_other
+                # Of the two cuts (along either axis) the shorter: it leaves the less slender
+                # pieces (double torus min q1 0.417 -> 0.529 against always cutting along u).
+                best, hit, d, e_other = min((ray(0), ray(1)), key=lambda x: x[0])
                 if hit is None:
                     raise LayoutError(f"chart {c}: a cut from a reflex corner finds no border")
                 a, b, what, r = hit
