@@ -5,7 +5,7 @@
 //! (quality by kind of element, parametric validity). `GRID_ONLY=1` stops after the folded-grid
 //! counts; `FILL_HOLES=1` closes holes first. Options, default as in `MeshOptions`:
 //! SAMPLE_RATIO, MAX_LEVEL, MAX_ANGLE, SUS_EPS, SUS_TOL, SUS_SWEEPS, SUS_STALL, SUS_POWER,
-//! SUS_WAKE, SUS_KAPPA (condition-number objective), LABELLING
+//! SUS_WAKE, SUS_KAPPA (condition-number objective), MAP_ATTEMPTS, LABELLING
 //! (flow | tutte | central: the only labelling tried), ORIENTATIONS (solved), ORIENTATION_RANK.
 use meccano_core::bisection::Polycube;
 use meccano_core::geometry::bbox_diagonal;
@@ -46,7 +46,7 @@ fn main() {
     for d in map.distortion() {
         println!("labelling {} patch {:?}: area {:.3} conformal q50 {:.2} mean {:.2} q99 {:.1}; area ratio min {:.1e} q01 {:.1e} q50 {:.2}", map.stats.labelling, d.face, d.area_fraction, d.conformal.q50, d.conformal.mean, d.conformal.q99, d.area_ratio.min, d.area_ratio.q01, d.area_ratio.q50);
     }
-    println!("param {:.2}s", t.elapsed().as_secs_f64());
+    println!("param {:.2}s; distortions of the valid orientations {:?}", t.elapsed().as_secs_f64(), map.stats.valid_distortions);
     for n in [16, 32, 64, 128] {
         let (folded, at_edges) = meccano_core::param::distortion::folded_on_grid(&map, &s.v, &s.f, n).unwrap();
         println!("grid n={n}: {folded} mapped triangles folded against the surface ({at_edges} touch a cube edge)");
@@ -112,6 +112,21 @@ fn main() {
     triangle_quality_by_face(&map, &forest, &unit, &tets, &out.points);
 
     println!("mapping and sus {:.2}s stop {:?}", t.elapsed().as_secs_f64(), out.stop);
+    // The slides seen from the cube: parametric elements they invert, and whether the
+    // parametric untangling (boundary fixed) repairs them.
+    {
+        let (_, pinv) = meccano_core::geometry::quality::mesh_quality(&unit, &tets);
+        let cube_kind = |q: [f64; 3]| (0..3).filter(|&k| q[k] == 0.0 || q[k] == 1.0).count();
+        println!("parametric inverted after the slides: {}", pinv.iter().filter(|&&b| b).count());
+        for (t, tet) in tets.iter().enumerate().filter(|(t, _)| pinv[*t]).take(12) {
+            let kinds: Vec<usize> = tet.iter().map(|&v| if boundary[v as usize] { cube_kind(unit[v as usize]) } else { 0 }).collect();
+            println!("  parametric inverted {t}: kinds {kinds:?} level {} unit {:?}", forest.level(attempt.leaf_of_tet[t]), tet.map(|v| unit[v as usize].map(|c| (c * 1e4).round() / 1e4)));
+        }
+        match meccano_core::mesher::parametric::untangle_parametric(unit.clone(), &tets) {
+            Ok(_) => println!("parametric untangling: valid"),
+            Err(e) => println!("parametric untangling: {e}"),
+        }
+    }
     for r in out.log.iter() {
         println!(
             "  sweep {:3} delta {:.2e} inverted {:5} min_q1 {:.4} mean_q1 {:.4} visited {} moved {} {:.3} s",
@@ -245,6 +260,9 @@ fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
     }
     if let Some(x) = var("SUS_WAKE") {
         o.sus.wake_fraction = x;
+    }
+    if let Some(x) = var("MAP_ATTEMPTS") {
+        o.map_attempts = x as usize;
     }
     if std::env::var("SUS_KAPPA").is_ok() {
         o.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;

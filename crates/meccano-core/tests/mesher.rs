@@ -301,3 +301,22 @@ fn a_length_tolerance_bounds_the_distance_to_the_surface_both_ways_and_keeps_the
         last = m.tets.len();
     }
 }
+
+#[test]
+fn a_refinement_past_its_element_budget_stops_and_the_map_is_given_up_on() {
+    let map = bumpy();
+    let (v, f) = map.triangulate(24);
+    let opts = MeshOptions { tolerance: Tolerance::Relative(1e-7), min_level: 6, ..MeshOptions::default() };
+    let full = mesh_solid(&map, &v, &f, &opts, &mut |_, _, _| {}).expect("analytic surfaces mesh");
+    let budget = full.forest_leaves / 3;
+    let mut rounds = 0;
+    let err = mesh_solid(&map, &v, &f, &MeshOptions { max_leaves: budget, ..opts }, &mut |stage, _, _| rounds += (stage == "refine") as usize);
+    match err {
+        Err(meccano_core::MeccanoError::UntanglingFailed { tets, why, .. }) => {
+            assert!(tets > budget && tets < full.forest_leaves, "stopped at {tets} leaves, budget {budget}, full {}", full.forest_leaves);
+            assert!(why.contains("not mapped"), "{why}");
+        }
+        other => panic!("expected the budget to stop the refinement, got {:?}", other.map(|m| m.tets.len())),
+    }
+    assert!(rounds > 0);
+}

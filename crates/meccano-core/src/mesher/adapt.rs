@@ -40,11 +40,16 @@ pub struct AdaptOptions {
     /// continuous and L interpolates it at the corners), so the test ends on its own; the cap
     /// only bounds the work on a map squeezed beyond it.
     pub max_error_level: u8,
+    /// The refinement stops, flagging `AdaptStats::over_budget`, once the forest holds more
+    /// leaves than this (usize::MAX: no limit).
+    pub max_leaves: usize,
 }
 
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct AdaptStats {
     pub rounds: usize,
+    /// The refinement stopped at `AdaptOptions::max_leaves`, before the tolerance was met.
+    pub over_budget: bool,
     pub faces_tested: usize,
     /// Largest d(T) or e(F) (the measure of `bound`) over the final boundary faces.
     pub max_distance: f64,
@@ -107,6 +112,10 @@ pub fn refine_to_tolerance(forest: &mut Forest, map: &dyn BoundaryMap, index: &E
         new.iter().for_each(|&e| c[e as usize] = true);
         candidate = Some(c);
         progress(stats.rounds, forest.n_leaves());
+        if forest.n_leaves() > opts.max_leaves {
+            stats.over_budget = true;
+            return Ok(stats);
+        }
     }
     let all: Vec<f64> = forest
         .boundary_faces()

@@ -46,8 +46,17 @@ pub struct MeshOptions {
     /// Cube orientations tried by [`mesh_surface`], least distorted first, when a map leaves
     /// elements SUS cannot untangle (the folds sit where the cube's edges and corners land).
     pub map_attempts: usize,
+    /// The largest forest (leaves) the refinement may build before the map is given up on
+    /// (usize::MAX: no limit; [`mesh_surface`] bounds its later maps by the first map's mesh).
+    pub max_leaves: usize,
     pub sus: SusOptions,
 }
+
+/// How many times the first map's elements a later cube orientation's refinement may build:
+/// a map that needs far more elements than the best-ranked one is no better chance of a valid
+/// mesh (a surface of needles: the third map refined to 4.3 million elements, past a 900 s
+/// limit, where the first two stopped at 50,000 and 60,000).
+pub const RETRY_GROWTH: usize = 4;
 
 /// Default tolerance: the paper's d(T) <= 2e-7 x (bounding-box diagonal)^3. The length bound
 /// (`Tolerance::LengthRelative`, 0.5 % of the diagonal guaranteed) is not the default yet: at
@@ -68,6 +77,7 @@ impl Default for MeshOptions {
             max_error_level: 60,
             untangle_retries: 3,
             map_attempts: 3,
+            max_leaves: usize::MAX,
             sus,
         }
     }
@@ -83,6 +93,7 @@ impl MeshOptions {
             max_level: self.max_level,
             max_normal_angle: self.max_normal_angle,
             max_error_level: self.max_error_level,
+            max_leaves: self.max_leaves,
         }
     }
 }
@@ -277,13 +288,16 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
     let mut param_seconds = 0.0;
     let mut rank = param.orientation_rank;
     let mut tried = 0;
+    // The first map's failure, the one reported when every map fails.
+    let mut first_failure: Option<(usize, usize, String)> = None;
     loop {
         let t = Instant::now();
         let map = crate::param::parameterize(v, f, &crate::param::ParamOptions { orientation_rank: rank, ..param.clone() })?;
         param_seconds += t.elapsed().as_secs_f64();
         progress("param", rank + 1, map.stats.orientations_valid);
         tried += 1;
-        match mesh_solid(&map, v, f, opts, progress) {
+        let budget = first_failure.as_ref().map_or(opts.max_leaves, |&(_, tets, _)| opts.max_leaves.min(RETRY_GROWTH.saturating_mul(tets)));
+        match mesh_solid(&map, v, f, &MeshOptions { max_leaves: budget, ..*opts }, progress) {
             Ok(mut out) => {
                 out.orientation_rank = rank;
                 out.mean_conformal_distortion = map.stats.mean_conformal_distortion;
@@ -293,6 +307,7 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
                 return Ok(out);
             }
             Err(MeccanoError::UntanglingFailed { inverted, tets, why }) => {
+                let (inverted, tets, why) = first_failure.get_or_insert((inverted, tets, why)).clone();
                 if tried >= opts.map_attempts.max(1) || rank + 1 >= map.stats.orientations_valid {
                     let why = format!("{why}, with the {tried} least distorted cube orientation{}", if tried == 1 { "" } else { "s" });
                     return Err(MeccanoError::UntanglingFailed { inverted, tets, why });
@@ -326,6 +341,13 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let adapt_opts = AdaptOptions { min_level: uniform_levels(opts.min_level, map.domain().cubes()), ..opts.adapt(eps) };
     let index = ErrorIndex::new(map);
     let mut adapt = refine_to_tolerance(&mut forest, map, &index, &adapt_opts, &mut |r, n| progress("refine", r, n))?;
+    if adapt.over_budget {
+        return Err(MeccanoError::UntanglingFailed {
+            inverted: 0,
+            tets: forest.n_leaves(),
+            why: format!("not mapped: its refinement passed {} elements before meeting the tolerance", opts.max_leaves),
+        });
+    }
     // A length tolerance holds through SUS too: slides that would take a face beyond it are refused.
     let bound = opts.tolerance.is_length().then_some((&index, eps));
     times.refine = t.elapsed().as_secs_f64();
