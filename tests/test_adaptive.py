@@ -238,8 +238,8 @@ def test_bunny_stays_valid_and_keeps_its_quality_under_moving_refine_coarsen_cyc
         worst_min, worst_mean = min(worst_min, q.min()), min(worst_mean, q.mean())
         sizes.append(m.n_tets)
     print(f"initial min/mean q1 {q0.min():.3f}/{q0.mean():.3f}, over 20 cycles {worst_min:.3f}/{worst_mean:.3f}")
-    # The heat problem's targets: 0.9 of the initial minimum and 0.03 of the mean (measured:
-    # the minimum kept, the mean 0.025 below).
+    # The heat problem's targets: 0.9 of the initial minimum and 0.03 of the mean (measured
+    # with smooth_old_rings = 1: 0.953 of the minimum, the mean 0.017 below).
     assert worst_min >= 0.9 * q0.min()
     assert worst_mean >= q0.mean() - 0.03
     assert max(sizes) < 3 * min(sizes)  # coarsening keeps up with the moving refinement

@@ -139,7 +139,9 @@ class AdaptiveMesh:
     @property
     def smooth_old_rings(self) -> int:
         """Rings of old nodes around a refinement's new nodes that its smoothing moves too (default
-        1; 0: the new nodes alone). Their moves are undone by the coarsening that follows."""
+        1; 0: the new nodes alone). Their moves are undone by the coarsening that follows; no move
+        pushes an element of a star at or above ``repair_q1`` below it, or makes a star already
+        below it worse than its worst element."""
         return int(self._m.smooth_old_rings)
 
     @smooth_old_rings.setter

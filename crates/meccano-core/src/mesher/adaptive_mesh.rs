@@ -75,11 +75,13 @@ pub struct RepairOptions {
     pub rounds: usize,
     /// Smooth the new nodes of every adapt (a surface mesh only), before the repair.
     pub smooth_new: bool,
-    /// With `smooth_new`, the old nodes within this many rings of the new ones move too (their
-    /// moves are logged, so the coarsening that follows puts them back). 0, the default: new
-    /// nodes alone. 1 raised the bunny heat run's lowest mean q1 (drop 0.046 -> 0.028) but on
-    /// another initial bunny mesh (18,858 tets) lowered the 20-cycle test's min q1 to 0.81 of the
-    /// initial (0.94 with 0): SUS's objective does not protect the minimum.
+    /// With `smooth_new`, the interior old nodes within this many rings of the new ones move too
+    /// (their moves are logged, so the coarsening that follows puts them back). This smoothing
+    /// keeps `repair_q1` node by node (`SusOptions::keep_above`): no move pushes an element of
+    /// a star at or above it below it, or makes a star already below it worse than its worst. Default 1: the bunny heat run's lowest
+    /// mean q1 is 0.028 below the initial (0.045 with 0), and the 20-cycle bunny test keeps 0.95
+    /// of the initial minimum (0.94 with 0; with the sweep-wide floor alone 1 ring gave 0.81).
+    /// 2 rings: the coarsening's partial undo then leaves mixed stars (0.81).
     pub smooth_old_rings: usize,
     /// Sweeps of that smoothing (bunny run to t = 4, mean q1 drop / adapt seconds: 3 sweeps
     /// -0.033, 6 sweeps -0.028, 12 sweeps -0.026 at 1.5x the adapt time of 6).
@@ -89,7 +91,7 @@ pub struct RepairOptions {
 
 impl Default for RepairOptions {
     fn default() -> Self {
-        RepairOptions { repair_q1: 0.0, rings: 2, rounds: 2, smooth_new: true, smooth_old_rings: 0, smooth_sweeps: 6, sus: SusOptions { max_sweeps: 12, stall_sweeps: 6, ..SusOptions::default() } }
+        RepairOptions { repair_q1: 0.0, rings: 2, rounds: 2, smooth_new: true, smooth_old_rings: 1, smooth_sweeps: 6, sus: SusOptions { max_sweeps: 12, stall_sweeps: 6, ..SusOptions::default() } }
     }
 }
 
@@ -691,6 +693,8 @@ impl AdaptiveMesh {
             // away from the parent's plane, and bisection's children of a distorted element are
             // worse than it. The old nodes around them move too (logged for the undo): new nodes
             // alone cannot lift a refined zone whose old nodes stay where the coarse mesh had them.
+            // Each move keeps repair_q1 in its own star: the patch's floor alone let an old
+            // element fall to the worst new child's quality.
             let new_only: Vec<bool> = (0..n).map(|x| born[x] > self.generation && !restored[x]).collect();
             let mut movable = new_only.clone();
             // Only a refinement moves old nodes: a coarsening puts the last refinement's moves back.
@@ -708,7 +712,7 @@ impl AdaptiveMesh {
                 (0..n).for_each(|x| movable[x] = movable[x] || (near[x] && born[x] <= self.generation && !boundary[x]));
             }
             let fresh: Vec<u32> = (0..lay.tets.len()).filter(|&e| lay.tets[e].iter().any(|&x| movable[x as usize])).map(|e| e as u32).collect();
-            let smooth_sus = SusOptions { max_sweeps: self.options.smooth_sweeps, ..self.options.sus };
+            let smooth_sus = SusOptions { max_sweeps: self.options.smooth_sweeps, keep_above: Some(self.options.repair_q1), ..self.options.sus };
             if !fresh.is_empty() {
                 let ts = Instant::now();
                 let (_, original, _, _, left) = self.repair_nodes(&mut v, &lay.tets, &boundary, &fresh, Some(&movable), 0, 1, &bad, &smooth_sus)?;

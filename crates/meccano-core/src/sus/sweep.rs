@@ -75,12 +75,21 @@ pub struct SusOptions {
     /// Once the mesh is valid, a node is visited again only if it or a neighbour moved by more
     /// than this fraction of its mean edge length in the previous sweep (0 visits every node).
     pub wake_fraction: f64,
+    /// A quality level the smoothing keeps (q1 or q2, the optimised one). With `Some(q)`, once
+    /// no element is inverted, a move of node v may lower the tetrahedra of v's star only down to
+    /// min(star minimum before the move, max(q, the sweep's floor)): in a star whose elements are
+    /// all at or above q none is pushed below it, and a star already below q gets no worse than
+    /// its worst element. Local: each node's own star decides. `None`: every move keeps the sweep's floor,
+    /// the minimum over all the moving nodes' tetrahedra, which lets a good element fall to the
+    /// worst one of a patch (refinement's smoothing of old nodes did so: 0.81 of the initial
+    /// minimum on the bunny's 20 refine/coarsen cycles).
+    pub keep_above: Option<f64>,
     pub newton: NewtonOptions,
 }
 
 impl Default for SusOptions {
     fn default() -> Self {
-        SusOptions { metric: Metric::MeanRatio, power: 1.0, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, wake_fraction: 1e-3, newton: NewtonOptions::default() }
+        SusOptions { metric: Metric::MeanRatio, power: 1.0, max_sweeps: 60, epsilon: 1e-2, tolerance: 1e-3, stall_sweeps: 15, wake_fraction: 1e-3, keep_above: None, newton: NewtonOptions::default() }
     }
 }
 
@@ -271,7 +280,8 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         return None;
                     }
                     let delta = state.node_delta.get(v as usize).copied().unwrap_or(0.0);
-                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor: state.floor };
+                    let floor = node_floor(state.floor, opts, pts[v as usize], submesh.opposite(v), &pts);
+                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
                     if let (Some(u), Some(chart)) = (param[v as usize], chart) {
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
@@ -486,6 +496,16 @@ fn refresh_quality(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moved
     }
 }
 
+/// The quality floor of one node's move (see `SusOptions::keep_above`): the sweep's floor, or
+/// min(the star's minimum at x, max(keep_above, the sweep's floor)).
+fn node_floor(sweep_floor: Option<f64>, opts: &SusOptions, x: Point3, opposite: &[[u32; 3]], pts: &[Point3]) -> Option<f64> {
+    let (Some(f), Some(q)) = (sweep_floor, opts.keep_above) else { return sweep_floor };
+    match node_objective_value(opts.metric, x, opposite, pts, 0.0, 1.0) {
+        Some((_, worst)) if worst > 0.0 => Some((1.0 / worst).min(q.max(f))),
+        _ => Some(f),
+    }
+}
+
 fn metric_quality(metric: Metric, q: &TetQuality) -> f64 {
     match metric {
         Metric::MeanRatio => q.q1,
@@ -617,6 +637,31 @@ mod tests {
     use super::*;
     use crate::geometry::quality::mesh_quality;
     use crate::sus::tests::kuhn_cube;
+
+    /// `keep_above`: a node's floor is min(its star's minimum, max(level, the sweep's floor)).
+    #[test]
+    fn keep_above_floors_each_node_by_its_own_star() {
+        let (mut pts, tets) = kuhn_cube(2);
+        let submesh = Submeshes::new(pts.len(), &tets).unwrap();
+        let centre = pts.iter().position(|p| p.iter().all(|c| c.abs() < 1e-12)).unwrap() as u32;
+        let star_min = |pts: &[Point3]| {
+            let (q, _) = mesh_quality(pts, &tets);
+            submesh.tets(centre).iter().map(|&t| q[t as usize].q1).fold(f64::INFINITY, f64::min)
+        };
+        let keep = |q: f64| SusOptions { keep_above: Some(q), ..SusOptions::default() };
+        let floor = |pts: &[Point3], opts: &SusOptions, f: f64| node_floor(Some(f), opts, pts[centre as usize], submesh.opposite(centre), pts).unwrap();
+        let m = star_min(&pts);
+        // A star above the level: the level is its floor; below it: its own minimum.
+        assert!((floor(&pts, &keep(0.5 * m), 0.1) - 0.5 * m).abs() < 1e-12);
+        assert!((floor(&pts, &keep(2.0), 0.1) - m).abs() < 1e-12 * m);
+        // The sweep's floor above the level wins over it.
+        assert!((floor(&pts, &keep(0.05), 0.3 * m) - 0.3 * m).abs() < 1e-12);
+        // Without keep_above: the sweep's floor.
+        assert_eq!(node_floor(Some(0.1), &SusOptions::default(), pts[centre as usize], submesh.opposite(centre), &pts), Some(0.1));
+        pts[centre as usize][0] += 0.3;
+        let m2 = star_min(&pts);
+        assert!(m2 < m && (floor(&pts, &keep(2.0), 0.1) - m2).abs() < 1e-12 * m2);
+    }
 
     /// Each node takes delta from its own tetrahedra: the nodes of an inverted element get one,
     /// nodes whose elements are all well shaped keep the plain barrier (delta 0).

@@ -334,3 +334,35 @@ proptest! {
         prop_assert!(out.log.last().unwrap().mean_q1 > out.log[0].mean_q1);
     }
 }
+
+/// `keep_above` on a valid jiggled mesh with one poor element: the smoothing keeps the mesh's
+/// minimum and still raises the mean (the rule itself is tested in `sweep`).
+#[test]
+fn keep_above_keeps_the_minimum_and_smooths() {
+    let (mut pts, tets) = kuhn_cube(5);
+    let inner = |p: &Point3| p.iter().all(|c| c.abs() < 1.0 - 1e-12);
+    let mut s: u64 = 7;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    for p in pts.iter_mut().filter(|p| inner(p)) {
+        for c in p.iter_mut() {
+            *c += 0.12 * rnd();
+        }
+    }
+    let v = pts.iter().position(|p| inner(p)).unwrap();
+    pts[v] = [pts[v][0] + 0.25, pts[v][1] + 0.22, pts[v][2] + 0.2];
+    let (q0, inv0) = mesh_quality(&pts, &tets);
+    assert!(!inv0.iter().any(|&b| b));
+    let mut sorted: Vec<f64> = q0.iter().map(|q| q.q1).collect();
+    sorted.sort_by(f64::total_cmp);
+    for level in [sorted[sorted.len() / 3], sorted[sorted.len() * 9 / 10]] {
+        let opts = SusOptions { max_sweeps: 8, keep_above: Some(level), ..Default::default() };
+        let out = untangle_and_smooth(&pts, &tets, &[], BoundaryMode::Fixed, &opts).unwrap();
+        assert!(out.valid());
+        let last = out.log.last().unwrap();
+        assert!(last.min_q1 >= sorted[0] * (1.0 - 1e-12), "{} -> {}", sorted[0], last.min_q1);
+        assert!(last.mean_q1 > out.log[0].mean_q1 + 1e-3, "{} -> {}", out.log[0].mean_q1, last.mean_q1);
+    }
+}
