@@ -62,6 +62,10 @@ impl NodeKey {
     }
 }
 
+/// The adapt's smoothing revisits a node only if it or a neighbour moved by more than this
+/// fraction of its mean edge in the previous sweep (SUS's own default is 1e-3).
+const SMOOTH_WAKE_FRACTION: f64 = 1e-2;
+
 /// Settings of the local repair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RepairOptions {
@@ -712,7 +716,7 @@ impl AdaptiveMesh {
                 (0..n).for_each(|x| movable[x] = movable[x] || (near[x] && born[x] <= self.generation && !boundary[x]));
             }
             let fresh: Vec<u32> = (0..lay.tets.len()).filter(|&e| lay.tets[e].iter().any(|&x| movable[x as usize])).map(|e| e as u32).collect();
-            let smooth_sus = SusOptions { max_sweeps: self.options.smooth_sweeps, keep_above: Some(self.options.repair_q1), ..self.options.sus };
+            let smooth_sus = SusOptions { max_sweeps: self.options.smooth_sweeps, keep_above: Some(self.options.repair_q1), wake_fraction: SMOOTH_WAKE_FRACTION, ..self.options.sus };
             if !fresh.is_empty() {
                 let ts = Instant::now();
                 let (_, original, _, _, left) = self.repair_nodes(&mut v, &lay.tets, &boundary, &fresh, Some(&movable), 0, 1, &bad, &smooth_sus)?;
