@@ -5,7 +5,8 @@ manufactured problem.
 2. Manufactured problem u = sin(pi t) exp(-10 |x|^2) (ALBERTA's/AMDiS's heat demo):
    - orders on uniform meshes of the unit box (6, 12, 24 cubes a side, tau / 4 per level, the
      L-infinity(L2) and L-infinity(H1) errors; the slope between the two finest);
-   - an adaptive run on AdaptiveMesh.box([-1]^3, [1]^3, 6) for t in [0, T]: the effectivity
+   - an adaptive run on AdaptiveMesh.box([-1]^3, [1]^3, 6) for t in [0, T] (T = 1 unless
+     --box-t-end: u's whole hump, from 0 back to 0): the effectivity
      max_k eta / max_k error over the run, and its space-time degrees of freedom (sum over
      steps of the nodes) against uniform runs of [-1, 1]^3 at equal L-infinity(L2) error
      (the uniform error is interpolated, or extrapolated with the measured order, in log-log).
@@ -146,7 +147,9 @@ def main_(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="/tmp/bench_heat")
     ap.add_argument("--tol", type=float, default=None, help="bunny tolerance (default: the command's)")
-    ap.add_argument("--box-t-end", type=float, default=0.5)
+    # The whole life of the manufactured u = sin(pi t) g(x): from 0 back to 0 (the space error
+    # dominates while u grows, the time error near t = 1, where u_t is largest).
+    ap.add_argument("--box-t-end", type=float, default=1.0)
     ap.add_argument("--box-tol", type=float, default=0.05)
     ap.add_argument("--skip-bunny", action="store_true")
     a = ap.parse_args(argv)
