@@ -3,8 +3,10 @@ mesh and of nefertiti's default mesh. Meshes with `meccano mesh`, runs the T-spl
 process, prints a table per model and, last, the bunny's key=value lines.
 
 usage: python benchmarks/bench_tspline.py [--workdir DIR] [--fit interpolate|least-squares|faired]
+                                         [--quality-target SJ]
 
-Each model runs with every fit; the last lines are the bunny's with --fit (default interpolate).
+Each model runs with every fit; the last lines are the bunny's with --fit (default interpolate),
+with the quality optimisation if --quality-target is given (only on that fit).
 """
 from __future__ import annotations
 
@@ -65,7 +67,11 @@ def table(name, fit, tets, rep, wall):
           f"Gauss min {rep['min_scaled_jacobian_gauss']:.4f}; {rep['pct_sj_below_0.5']:.2f}% below 0.5")
     print(f"  negative elements {rep['negative_cells_before_repair']} -> {rep['negative_cells_after_refinement']} "
           f"(refinement) -> {rep['negative_cells']} (optimisation)")
-    lam = f"; fairing weight {rep['fairing']:.3g}" if fit == "faired" else ""
+    lam = f"; fairing weight {rep['fairing']:.3g}" if fit.startswith("faired") else ""
+    if "quality" in rep:
+        qr = rep["quality"]
+        lam += (f"; quality optimisation: {qr['steps']} steps, elements below 0.5 {qr['below_before']} -> {qr['below_after']}, "
+                f"{qr['moved']} control points moved")
     print(f"  fit max {rep['fit_max_rel']:.5f} rms {rep['fit_rms_rel']:.6f} of the diagonal{lam}")
     print("  times " + ", ".join(f"{k} {v:.2f}" for k, v in rep["times"].items()))
 
@@ -78,6 +84,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--workdir", default=None)
     ap.add_argument("--fit", choices=FITS, default="interpolate", help="the fit whose bunny figures end the output")
+    ap.add_argument("--quality-target", type=float, default=0.0,
+                    help="the quality optimisation's centre scaled Jacobian target for the last fit of each model (0: off)")
     args = ap.parse_args()
     workdir = args.workdir or tempfile.mkdtemp(prefix="bench_tspline_")
     reps = {}
@@ -87,13 +95,14 @@ def main():
         # The other fits first, so the chosen one's figures end the output.
         for fit in [f for f in FITS if f != args.fit] + [args.fit]:
             t = time.perf_counter()
-            res = meccano.tspline(path, fit=fit)
+            q = args.quality_target if fit == args.fit else 0.0
+            res = meccano.tspline(path, fit=fit, quality_target=q)
             wall = time.perf_counter() - t
             rep = res.report
             reps[name] = (rep, wall)
-            table(name, fit, tets, rep, wall)
+            table(name, fit + (f", --quality-target {q}" if q else ""), tets, rep, wall)
         print(f"  the volume map phi itself: {volume_map_sj_below(path, res):.2f}% of the element centres have scaled Jacobian below 0.5")
-    print(f"bunny, --fit {args.fit}:")
+    print(f"bunny, --fit {args.fit}" + (f", --quality-target {args.quality_target}" if args.quality_target else "") + ":")
     print(f"tspline_s={rep['times']['tspline']:.3f}")
     print(f"cells={rep['bezier_elements']}")
     print(f"control_points={rep['control_points']}")

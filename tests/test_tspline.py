@@ -161,6 +161,22 @@ def test_faired_fit_keeps_the_node_error_within_its_tolerance_and_affine_maps_ex
         meccano.tspline(X, parametric=P, tets=T, fit="faired", fit_tolerance=(0.01, 0))
 
 
+def test_quality_optimisation_lifts_the_scaled_jacobian_within_the_fit_tolerance():
+    P, T = kuhn_cube(3)
+    Xc, Pm = curved_map_with_moved_nodes(P)
+    tol = (0.02, 0.005)
+    base = meccano.tspline(Xc, parametric=Pm, tets=T, fit_tolerance=tol)
+    # A target above most elements' scaled Jacobian, so that the optimisation has work to do.
+    opt = meccano.tspline(Xc, parametric=Pm, tets=T, fit_tolerance=tol, quality_target=0.95)
+    sj0, sj1 = base.data["sj_centre"], opt.data["sj_centre"]
+    assert (sj0 < 0.95).mean() > 0.2 and opt.report["quality"]["moved"] > 0
+    assert np.minimum(sj1, 0.95).mean() > np.minimum(sj0, 0.95).mean() + 0.01
+    rep = opt.report
+    assert rep["negative_cells"] == 0 and rep["fit_max_rel"] <= tol[0] and rep["fit_rms_rel"] <= tol[1]
+    with pytest.raises(TSplineInputError, match="quality_target"):
+        meccano.tspline(Xc, parametric=Pm, tets=T, quality_target=1.5)
+
+
 @pytest.fixture(scope="module")
 def spot(tmp_path_factory):
     """A bundled surface's meccano mesh (nefertiti at the default tolerance, 16k elements) written

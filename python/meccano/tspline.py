@@ -72,16 +72,17 @@ def read_meccano_mesh(path):
 FITS = ("interpolate", "least-squares", "faired")
 
 
-def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, max_rounds: int = 1,
+def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, max_rounds=None,
             repair_below: float = 0.0, optimise_rounds: int = 10, fit: str = "interpolate",
-            refine_fit: float = 0.0, fairing: float = 0.0, fit_tolerance=(0.01, 0.001)) -> TSplineResult:
+            refine_fit: float = 0.0, fairing: float = 0.0, fit_tolerance=(0.01, 0.001),
+            quality_target: float = 0.0, quality_steps: int = 30) -> TSplineResult:
     """The T-spline of a meccano mesh.
 
     mesh_or_path: a file written by ``meccano mesh`` (any meshio format with the 'parametric'
     point data), a :class:`meccano.MeshResult`, or the physical points (#P by 3) with
     ``parametric`` (#P by 3) and ``tets`` (#T by 4) given.
     repair: refine leaves whose elements have det J <= 0 at a Gauss point (at most
-    ``max_rounds`` rounds; also those with centre scaled Jacobian below ``repair_below``), then
+    ``max_rounds`` rounds, default 1, or 0 with the quality optimisation; also those with centre scaled Jacobian below ``repair_below``), then
     optimise control points (at most ``optimise_rounds`` rounds) where refinement stops helping.
     fit: "interpolate" (phi at each function's Greville point, the paper), "least-squares"
     (the interpolation rows and one row per mesh node, solved by LSMR from the interpolant, so the
@@ -90,6 +91,10 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     squared error, plus ``fairing`` times the thin-plate energy of the control net; with
     ``fairing=0`` the largest weight whose node errors stay within ``fit_tolerance`` = (max, RMS)
     as fractions of the solid's bounding-box diagonal, found by a search).
+    quality_target: with a value in (0, 1), optimise the control points after the fit and the
+    refinement (at most ``quality_steps`` Gauss-Newton steps) so that every element's centre
+    scaled Jacobian rises towards it, with every Gauss point's above 0.05 and the node errors
+    within ``fit_tolerance`` (docs/parts/tspline.md); 0: off.
     refine_fit: in the same rounds, also refine the leaves around mesh nodes whose fit error
     exceeds this fraction of the solid's bounding-box diagonal (0: off).
     Raises :class:`TSplineInputError` for a mesh without parametric coordinates and
@@ -99,9 +104,17 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     t0 = time.perf_counter()
     if fit not in FITS:
         raise TSplineInputError(f"fit must be one of {', '.join(FITS)}, got {fit!r}")
+    if max_rounds is None:
+        # The quality optimisation lifts the negative elements itself; a refinement round before
+        # it was measured worse on the bunny (5.88 % below 0.5 and the fit lost, against 2.39 %).
+        max_rounds = 0 if quality_target > 0 else 1
     for name, v in (("max_rounds", max_rounds), ("optimise_rounds", optimise_rounds)):
         if int(v) != v or v < 0:
             raise TSplineInputError(f"{name} must be a whole number >= 0, got {v!r}")
+    if int(quality_steps) != quality_steps or quality_steps < 0:
+        raise TSplineInputError(f"quality_steps must be a whole number >= 0, got {quality_steps!r}")
+    if not (np.isfinite(quality_target) and 0 <= quality_target < 1):
+        raise TSplineInputError(f"quality_target must be in [0, 1) (0: off), got {quality_target!r}")
     for name, v in (("repair_below", repair_below), ("refine_fit", refine_fit), ("fairing", fairing)):
         if not np.isfinite(v) or v < 0:
             raise TSplineInputError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -127,12 +140,15 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     d = _core.tspline_of_mesh(par, points, tt, repair=bool(repair), max_rounds=int(max_rounds),
                               repair_below=float(repair_below), optimise_rounds=int(optimise_rounds),
                               fit=fit, refine_fit=float(refine_fit), fairing=float(fairing),
-                              fit_tolerance=(float(tol[0]), float(tol[1])))
+                              fit_tolerance=(float(tol[0]), float(tol[1])),
+                              quality_target=float(quality_target), quality_steps=int(quality_steps))
     t_core = time.perf_counter() - t1
     report = _report(d)
     report["fit"] = fit
     report["refine_fit"] = float(refine_fit)
     report["fairing"] = float(d["fairing"])
+    if "quality" in d:
+        report["quality"] = dict(d["quality"])
     report["times"] = {"read": t_read, **d["times"], "tspline": t_core}
     return TSplineResult(d, report, points, tt)
 

@@ -17,7 +17,7 @@ use pyo3::types::PyDict;
 /// anchor_control #A x 3), the leaves (leaf_box, leaf_level), the fit error at each node and
 /// the statistics.
 #[pyfunction(name = "tspline_of_mesh")]
-#[pyo3(signature = (parametric, points_, tets, repair=true, max_rounds=1, repair_below=0.0, optimise_rounds=10, fit="interpolate", refine_fit=0.0, fairing=0.0, fit_tolerance=(0.01, 0.001)))]
+#[pyo3(signature = (parametric, points_, tets, repair=true, max_rounds=1, repair_below=0.0, optimise_rounds=10, fit="interpolate", refine_fit=0.0, fairing=0.0, fit_tolerance=(0.01, 0.001), quality_target=0.0, quality_steps=30))]
 #[allow(clippy::too_many_arguments)]
 fn tspline_of_mesh_py<'py>(
     py: Python<'py>,
@@ -32,6 +32,8 @@ fn tspline_of_mesh_py<'py>(
     refine_fit: f64,
     fairing: f64,
     fit_tolerance: (f64, f64),
+    quality_target: f64,
+    quality_steps: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let fit = match fit {
         "interpolate" => Fit::Interpolate,
@@ -42,7 +44,7 @@ fn tspline_of_mesh_py<'py>(
     let x = points(&points_, "points")?;
     let u = points(&parametric, "parametric coordinates")?;
     let t = indices::<4>(&tets, "tetrahedron", x.len())?;
-    let opts = Options { max_rounds, repair_below, optimise_rounds, repair, fit, refine_fit, fairing, fit_tolerance };
+    let opts = Options { max_rounds, repair_below, optimise_rounds, repair, fit, refine_fit, fairing, fit_tolerance, quality_target, quality_steps };
     let (vol, out) = py
         .detach(|| {
             let vol = MeccanoVolume::new(&u, &x, &t)?;
@@ -106,6 +108,15 @@ fn tspline_of_mesh_py<'py>(
     d.set_item("optimised_functions", out.optimised_functions)?;
     d.set_item("residual", out.residual)?;
     d.set_item("fairing", out.fairing)?;
+    if let Some(q) = &out.quality {
+        let qd = PyDict::new(py);
+        qd.set_item("steps", q.steps)?;
+        qd.set_item("below_before", q.below_before)?;
+        qd.set_item("below_after", q.below_after)?;
+        qd.set_item("moved", q.moved)?;
+        qd.set_item("mu", q.mu)?;
+        d.set_item("quality", qd)?;
+    }
     let rounds = pyo3::types::PyList::empty(py);
     for r in &out.rounds {
         let rd = PyDict::new(py);

@@ -22,7 +22,8 @@ def add_parser(sub):
     p.add_argument("--report", metavar="REPORT.json", help="write the JSON report here")
     p.add_argument("--png", metavar="PREFIX", help="write PREFIX_tmesh.png, PREFIX_surface.png, PREFIX_jacobian.png")
     p.add_argument("--no-repair", action="store_true", help="no refinement or optimisation of negative cells")
-    p.add_argument("--max-rounds", type=int, default=1, help="refinement rounds at most (default 1)")
+    p.add_argument("--max-rounds", type=int, default=None,
+                   help="refinement rounds at most (default 1, or 0 with --quality-target)")
     p.add_argument("--repair-below", type=float, default=0.0, metavar="SJ",
                    help="also refine cells whose centre scaled Jacobian is below SJ (default 0: only non-positive)")
     p.add_argument("--fit", choices=("interpolate", "least-squares", "faired"), default="interpolate",
@@ -37,21 +38,26 @@ def add_parser(sub):
     p.add_argument("--refine-fit", type=float, default=0.0, metavar="REL",
                    help="also refine cells around mesh nodes whose fit error exceeds REL times the solid's diagonal, "
                         "in the same rounds (default 0: off)")
+    p.add_argument("--quality-target", type=float, default=0.0, metavar="SJ",
+                   help="optimise the control points to lift every element's centre scaled Jacobian towards SJ "
+                        "(e.g. 0.55) with the node errors within --fit-tolerance (default 0: off; slow)")
+    p.add_argument("--quality-steps", type=int, default=30, help="--quality-target: Gauss-Newton steps at most (default 30)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from ..tspline import TSplineInputError
 
-    for name, v in (("--max-rounds", args.max_rounds), ("--repair-below", args.repair_below), ("--refine-fit", args.refine_fit),
-                    ("--fairing", args.fairing)):
+    for name, v in (("--max-rounds", 0 if args.max_rounds is None else args.max_rounds), ("--repair-below", args.repair_below), ("--refine-fit", args.refine_fit),
+                    ("--fairing", args.fairing), ("--quality-target", args.quality_target), ("--quality-steps", args.quality_steps)):
         if not 0 <= v < float("inf"):
             raise TSplineInputError(f"{name} must be >= 0 and finite, got {v}")
     for out in (args.output, args.npz, args.report, args.png):
         if out:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
     res = tspline(args.mesh, repair=not args.no_repair, max_rounds=args.max_rounds, repair_below=args.repair_below,
-                  fit=args.fit, refine_fit=args.refine_fit, fairing=args.fairing, fit_tolerance=tuple(args.fit_tolerance))
+                  fit=args.fit, refine_fit=args.refine_fit, fairing=args.fairing, fit_tolerance=tuple(args.fit_tolerance),
+                  quality_target=args.quality_target, quality_steps=args.quality_steps)
     rep = res.report
     write_bezier_vtu(args.output, res)
     if args.npz:

@@ -90,6 +90,34 @@ pub fn solve_from(rows: &Rows, rhs: &[Point3], x0: &[Point3]) -> Result<(Vec<Poi
     Ok((out, worst / scale))
 }
 
+/// min |A x - b|_2 for one right-hand side (A m x n from triplets), by faer's LSMR from x = 0
+/// with the columns scaled to unit norm, to `tol` of the normal-equations residual or `max_iters`
+/// iterations; the minimum-norm solution (in the scaled columns) where A is rank deficient.
+pub fn lsmr_solve(m: usize, n: usize, triplets: &[Triplet<usize, usize, f64>], rhs: &[f64], tol: f64, max_iters: usize) -> Result<Vec<f64>> {
+    let fail = |what: String| MeccanoError::InvalidInput(format!("the T-spline least-squares system ({m} rows, {n} unknowns): {what}"));
+    let mut colnorm = vec![0.0f64; n];
+    for t in triplets {
+        colnorm[t.col] += t.val * t.val;
+    }
+    let dscale: Vec<f64> = colnorm.iter().map(|&c| if c > 0.0 { 1.0 / c.sqrt() } else { 1.0 }).collect();
+    let scaled: Vec<Triplet<usize, usize, f64>> = triplets.iter().map(|t| Triplet::new(t.row, t.col, t.val * dscale[t.col])).collect();
+    let ad = faer::sparse::SparseRowMat::<usize, f64>::try_new_from_triplets(m, n, &scaled).map_err(|e| fail(format!("cannot assemble ({e:?})")))?;
+    let b = Mat::<f64>::from_fn(m, 1, |i, _| rhs[i]);
+    let mut x = Mat::<f64>::zeros(n, 1);
+    let par = Par::rayon(0);
+    let id = IdentityPrecond { dim: n };
+    let params = LsmrParams { initial_guess: InitialGuessStatus::Zero, rel_tolerance: tol, max_iters, ..Default::default() };
+    let tall = faer::linalg::temp_mat_scratch::<f64>(m, 1);
+    let mut buf = MemBuffer::new(StackReq::all_of(&[lsmr_scratch(id, ad.as_ref(), 1, par), tall, tall, tall, tall]));
+    // No convergence within the cap still leaves a step that lowers the residual.
+    let _ = lsmr(x.as_mut(), id, ad.as_ref(), b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf));
+    let out: Vec<f64> = (0..n).map(|i| dscale[i] * x[(i, 0)]).collect();
+    if out.iter().any(|v| !v.is_finite()) {
+        return Err(fail("LSMR diverged (non-finite step)".into()));
+    }
+    Ok(out)
+}
+
 /// Least squares: X minimising |A X - B|_2 per coordinate (A by rows, more rows than columns,
 /// `ncols` unknowns), by faer's LSMR started from `x0` (the interpolant). Returns X and
 /// |A^T (A X - B)| relative to |A^T (A x0 - B)| (the normal-equations residual LSMR reduces).

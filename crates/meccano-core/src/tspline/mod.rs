@@ -23,6 +23,7 @@ pub mod bezier;
 pub mod fairing;
 pub mod fit;
 pub mod jacobian;
+pub mod quality;
 pub mod repair;
 pub mod tmesh;
 pub mod volume_map;

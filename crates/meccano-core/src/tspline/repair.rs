@@ -13,6 +13,7 @@
 //! against the node-error tolerance and keeps it through the refinement rounds and the re-fit.
 
 use super::bezier::{bezier_cell, BezierCell, Element};
+use super::quality::{optimise_quality, Quality, QualityReport};
 use super::jacobian::{all_cell_jacobians, cell_jacobian, CellJacobian};
 use super::tmesh::{Side, TMesh, GRID, MAX_LEVEL};
 use super::volume_map::VolumeMap;
@@ -46,6 +47,10 @@ pub struct Options {
     /// The faired fit's bounds on the node error, max and RMS, as fractions of the solid's
     /// bounding-box diagonal.
     pub fit_tolerance: (f64, f64),
+    /// The quality optimisation's centre scaled Jacobian target ([`super::quality`]; 0: off).
+    pub quality_target: f64,
+    /// Its Gauss-Newton steps at most.
+    pub quality_steps: usize,
 }
 
 /// The fit of the control points.
@@ -61,7 +66,7 @@ pub enum Fit {
 
 impl Default for Options {
     fn default() -> Options {
-        Options { max_rounds: 1, repair_below: 0.0, optimise_rounds: 10, repair: true, fit: Fit::Interpolate, refine_fit: 0.0, fairing: 0.0, fit_tolerance: (0.01, 0.001) }
+        Options { max_rounds: 1, repair_below: 0.0, optimise_rounds: 10, repair: true, fit: Fit::Interpolate, refine_fit: 0.0, fairing: 0.0, fit_tolerance: (0.01, 0.001), quality_target: 0.0, quality_steps: 30 }
     }
 }
 
@@ -107,9 +112,16 @@ pub struct Outcome {
     /// |S(x_n) - phi(x_n)| at each mesh node.
     pub node_errors: Vec<f64>,
     pub diagonal: f64,
-    /// Stage times in seconds: tmesh, basis, fit, extraction, jacobian, optimise, node_errors.
+    /// The quality optimisation's result (None: not run).
+    pub quality: Option<QualityReport>,
+    /// Stage times in seconds: tmesh, basis, fit, extraction, jacobian, optimise, node_errors, quality.
     pub times: Vec<(&'static str, f64)>,
 }
+
+/// The quality optimisation counts the elements whose centre scaled Jacobian is below this
+/// (the measure) and lifts every Gauss point to at least `QUALITY_FLOOR`.
+const QUALITY_BOUND: f64 = 0.5;
+const QUALITY_FLOOR: f64 = 0.05;
 
 fn negatives(j: &[CellJacobian]) -> usize {
     j.iter().filter(|c| !(c.det_min > 0.0)).count()
@@ -356,7 +368,7 @@ fn faired_fit(ts: &mut TSpline, vol: &MeccanoVolume, target: &[Point3], opts: &O
 
 /// The T-spline of a meccano mesh (see the module doc).
 pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
-    let mut t = [0.0f64; 7];
+    let mut t = [0.0f64; 8];
     let clock = Instant::now();
     let mut tm: TMesh = vol.tmesh();
     t[0] += clock.elapsed().as_secs_f64();
@@ -450,10 +462,20 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
     let negative_before = rounds[0].negative;
     let negative_after_refinement = negatives(&jac);
 
+    let clock = Instant::now();
+    let quality = if opts.quality_target > 0.0 {
+        let q = Quality { target: opts.quality_target, bound: QUALITY_BOUND, floor: QUALITY_FLOOR, fit_tolerance: opts.fit_tolerance, iterations: opts.quality_steps };
+        let rows = ts.collocation(&vol.unit);
+        Some(optimise_quality(&mut ts, &elements, &mut cells, &mut jac, &rows, &vol.physical, diagonal, &q)?)
+    } else {
+        None
+    };
+    t[7] += clock.elapsed().as_secs_f64();
+
     // Control-point optimisation where refinement did not suffice.
     let clock = Instant::now();
     let mut optimised: HashSet<u32> = HashSet::new();
-    if opts.repair && negative_after_refinement > 0 && opts.optimise_rounds > 0 {
+    if opts.repair && negatives(&jac) > 0 && opts.optimise_rounds > 0 {
         let mut elems_of: Vec<Vec<u32>> = vec![Vec::new(); ts.anchors.len()];
         for (e, el) in elements.iter().enumerate() {
             for &a in &el.funcs {
@@ -462,7 +484,15 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
         }
         let fitted = ts.control.clone();
         let mut set: HashSet<u32> = HashSet::new();
-        quasi_interpolate(&mut ts, &map, &elements, &mut cells, &mut jac, &elems_of, &mut set, opts.optimise_rounds);
+        // After the quality optimisation the pattern search comes first: it moves few control
+        // points a little, where the quasi-interpolant would give up the fit around them.
+        if quality.is_some() {
+            let moved = pattern_search(&mut ts, &elements, &mut cells, &mut jac, &elems_of, opts.optimise_rounds);
+            optimised.extend(moved);
+        }
+        if negatives(&jac) > 0 {
+            quasi_interpolate(&mut ts, &map, &elements, &mut cells, &mut jac, &elems_of, &mut set, opts.optimise_rounds);
+        }
         if opts.fit != Fit::Interpolate && !set.is_empty() {
             // The quasi-interpolant gives up the fit around the functions it replaced: the other
             // control points are fitted again by least squares with those held. Where that makes
@@ -541,7 +571,7 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
     let clock = Instant::now();
     let node_errors = node_errors(&ts, vol);
     t[6] += clock.elapsed().as_secs_f64();
-    let names = ["tmesh", "basis", "fit", "extraction", "jacobian", "optimise", "node_errors"];
+    let names = ["tmesh", "basis", "fit", "extraction", "jacobian", "optimise", "node_errors", "quality"];
     Ok(Outcome {
         spline: ts,
         elements,
@@ -556,6 +586,7 @@ pub fn tspline_of_mesh(vol: &MeccanoVolume, opts: &Options) -> Result<Outcome> {
         fairing: if opts.fit == Fit::Faired { lambda } else { 0.0 },
         node_errors,
         diagonal,
+        quality,
         times: names.iter().copied().zip(t).collect(),
     })
 }

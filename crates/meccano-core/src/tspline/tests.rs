@@ -171,3 +171,33 @@ fn a_meccano_of_an_affine_box_gives_the_box() {
     assert!(out.node_errors.iter().all(|&e| e < 1e-9 * out.diagonal));
     assert!(out.jacobians.iter().all(|j| j.sj_min > 0.0));
 }
+
+#[test]
+fn scaled_jacobian_gradient_agrees_with_finite_differences() {
+    use super::quality::sj_gradient;
+    let mut ts = TSpline::new(adaptive());
+    let mut rng = Rng(11);
+    // A bent map: the identity's control points moved by up to 2 % of the cube.
+    ts.control = (0..ts.anchors.len()).map(|a| ts.greville(a).map(|g| g + 0.02 * (rng.next() - 0.5))).collect();
+    let elements = ts.extraction();
+    for e in [0, elements.len() / 3, elements.len() - 1] {
+        let el = &elements[e];
+        let s = [0.3, 0.55, 0.8];
+        let (sj, grad) = sj_gradient(el, &ts.control, s);
+        // The scaled Jacobian itself matches the Bezier cell's.
+        let (_, d) = bezier_cell(el, &ts.control).eval(s);
+        assert!((sj - super::jacobian::det_and_scaled(&d).1).abs() < 1e-12);
+        for (r, &a) in el.funcs.iter().enumerate().step_by(7) {
+            for i in 0..3 {
+                let h = 1e-6;
+                let mut p = ts.control.clone();
+                p[a as usize][i] += h;
+                let up = sj_gradient(el, &p, s).0;
+                p[a as usize][i] -= 2.0 * h;
+                let down = sj_gradient(el, &p, s).0;
+                let fd = (up - down) / (2.0 * h);
+                assert!((fd - grad[r][i]).abs() < 1e-5 * (1.0 + fd.abs()), "element {e} function {a} axis {i}: {fd} vs {}", grad[r][i]);
+            }
+        }
+    }
+}

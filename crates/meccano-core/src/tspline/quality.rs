@@ -1,0 +1,357 @@
+//! The quality optimisation: control points that raise the scaled Jacobian of the poor elements
+//! while the fit at the mesh nodes stays within its tolerance.
+//!
+//! The spline is linear in its control points, S(x) = sum_a P_a R_a(x), so at a fixed point the
+//! Jacobian columns c_d = sum_a P_a dR_a/dx_d are linear in P and the scaled Jacobian
+//! SJ = det[c_0 c_1 c_2] / (|c_0| |c_1| |c_2|) has the gradient
+//!   dSJ/dc_d = (c_{d+1} x c_{d+2}) / (|c_0| |c_1| |c_2|) - SJ c_d / |c_d|^2.
+//! The objective is the mean squared node error (relative to the solid's diagonal) plus mu
+//! times the mean over the elements of the squared shortfalls max(0, target - SJ(centre))^2 and
+//! max(0, floor - SJ(worst Gauss point))^2. Each Gauss-Newton step linearises the shortfalls and
+//! solves the stacked rows (node errors, shortfalls, a light damping) for the step of the
+//! control points of the short elements' functions by LSMR, then halves the step until the
+//! objective falls. mu doubles while the node errors are within the tolerance and halves when
+//! they leave it; the best state that is within the tolerance and has no element with
+//! det J <= 0 at a Gauss point is kept (ranked by the elements below `target`'s bound, then by
+//! the node error).
+
+use super::bezier::{bernstein, bernstein_d, bezier_cell, BezierCell, Element};
+use super::fit::{lsmr_solve, Rows};
+use super::jacobian::{cell_jacobian, det_and_scaled, CellJacobian, GAUSS4};
+use super::TSpline;
+use crate::error::Result;
+use crate::geometry::{cross, dot, norm, Point3};
+use faer::sparse::Triplet;
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// What the optimisation aims at.
+#[derive(Clone, Debug)]
+pub struct Quality {
+    /// The centre scaled Jacobian each element is pushed up to.
+    pub target: f64,
+    /// The bound whose elements are counted (those with centre SJ below it).
+    pub bound: f64,
+    /// The smallest Gauss-point scaled Jacobian each element is pushed up to (keeps det J > 0).
+    pub floor: f64,
+    /// Node errors allowed, max and RMS, as fractions of the solid's diagonal.
+    pub fit_tolerance: (f64, f64),
+    /// Gauss-Newton steps at most.
+    pub iterations: usize,
+}
+
+/// The optimisation's result.
+#[derive(Clone, Debug, Default)]
+pub struct QualityReport {
+    pub steps: usize,
+    pub below_before: usize,
+    pub below_after: usize,
+    /// Functions whose control point moved.
+    pub moved: usize,
+    /// The penalty weight at the state kept.
+    pub mu: f64,
+}
+
+/// dR_a/ds (local coordinates of the element) at s, for the element's functions in order.
+fn basis_gradients(el: &Element, s: [f64; 3]) -> Vec<[f64; 3]> {
+    let b = s.map(bernstein);
+    let db = s.map(bernstein_d);
+    let dot4 = |c: &[f64; 4], v: &[f64; 4]| c[0] * v[0] + c[1] * v[1] + c[2] * v[2] + c[3] * v[3];
+    let mut vals = Vec::with_capacity(el.funcs.len());
+    let mut w = 0.0;
+    let mut dw = [0.0; 3];
+    for r in &el.rows {
+        let f = [0, 1, 2].map(|d| dot4(&r[d], &b[d]));
+        let g = [0, 1, 2].map(|d| dot4(&r[d], &db[d]));
+        let bv = f[0] * f[1] * f[2];
+        let dbv = [g[0] * f[1] * f[2], f[0] * g[1] * f[2], f[0] * f[1] * g[2]];
+        w += bv;
+        for d in 0..3 {
+            dw[d] += dbv[d];
+        }
+        vals.push((bv, dbv));
+    }
+    vals.into_iter().map(|(bv, dbv)| [0, 1, 2].map(|d| (dbv[d] - bv / w * dw[d]) / w)).collect()
+}
+
+/// The scaled Jacobian at s and its gradient with respect to each of the element's functions'
+/// control points (in the element's order).
+pub fn sj_gradient(el: &Element, control: &[Point3], s: [f64; 3]) -> (f64, Vec<Point3>) {
+    let g = basis_gradients(el, s);
+    let mut c = [[0.0; 3]; 3];
+    for (r, &a) in el.funcs.iter().enumerate() {
+        let p = control[a as usize];
+        for d in 0..3 {
+            for i in 0..3 {
+                c[d][i] += g[r][d] * p[i];
+            }
+        }
+    }
+    let len = [norm(c[0]), norm(c[1]), norm(c[2])];
+    let n = len[0] * len[1] * len[2];
+    if !(n > 0.0) {
+        return (0.0, vec![[0.0; 3]; el.funcs.len()]);
+    }
+    let det = dot(c[0], cross(c[1], c[2]));
+    let sj = det / n;
+    let dd = [cross(c[1], c[2]), cross(c[2], c[0]), cross(c[0], c[1])];
+    let gd: [Point3; 3] = std::array::from_fn(|d| std::array::from_fn(|i| dd[d][i] / n - sj * c[d][i] / (len[d] * len[d])));
+    let grad = g.iter().map(|gr| std::array::from_fn(|i| gd[0][i] * gr[0] + gd[1][i] * gr[1] + gd[2][i] * gr[2])).collect();
+    (sj, grad)
+}
+
+/// The Gauss point (local coordinates) with the smallest scaled Jacobian of a cell.
+fn worst_gauss_point(c: &BezierCell) -> [f64; 3] {
+    let d = c.grid_derivatives(&GAUSS4);
+    let k = (0..64).min_by(|&x, &y| det_and_scaled(&d[x]).1.total_cmp(&det_and_scaled(&d[y]).1)).unwrap();
+    [GAUSS4[k % 4], GAUSS4[(k / 4) % 4], GAUSS4[k / 16]]
+}
+
+/// The Gauss points (local coordinates) of a cell whose scaled Jacobian is below `floor`.
+fn gauss_points_below(c: &BezierCell, floor: f64) -> Vec<[f64; 3]> {
+    let d = c.grid_derivatives(&GAUSS4);
+    (0..64).filter(|&k| det_and_scaled(&d[k]).1 < floor).map(|k| [GAUSS4[k % 4], GAUSS4[(k / 4) % 4], GAUSS4[k / 16]]).collect()
+}
+
+/// Node errors S(u_n) - x_n from the nodes' collocation rows.
+fn residuals(rows: &Rows, control: &[Point3], at: &[Point3]) -> Vec<Point3> {
+    rows.par_iter()
+        .zip(at.par_iter())
+        .map(|(r, x)| {
+            let mut y = [-x[0], -x[1], -x[2]];
+            for &(a, v) in r {
+                for d in 0..3 {
+                    y[d] += v * control[a as usize][d];
+                }
+            }
+            y
+        })
+        .collect()
+}
+
+struct State {
+    control: Vec<Point3>,
+    cells: Vec<BezierCell>,
+    jac: Vec<CellJacobian>,
+}
+
+/// Max and RMS of the node errors, relative to the diagonal.
+fn fit_errors(res: &[Point3], diagonal: f64) -> (f64, f64) {
+    let sq: Vec<f64> = res.iter().map(|r| dot(*r, *r)).collect();
+    let max = sq.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
+    let rms = (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt();
+    (max / diagonal, rms / diagonal)
+}
+
+/// The objective at a state: mean squared relative node error (nodes over 0.8 of the max
+/// tolerance weigh `BOOST` times) plus mu times the mean squared shortfalls.
+fn objective(res: &[Point3], jac: &[CellJacobian], q: &Quality, diagonal: f64, mu: f64) -> f64 {
+    let tmax = 0.8 * q.fit_tolerance.0 * diagonal;
+    let fit: f64 = res.iter().map(|r| dot(*r, *r) * if norm(*r) > tmax { BOOST } else { 1.0 }).sum::<f64>() / (res.len().max(1) as f64 * diagonal * diagonal);
+    let short: f64 = jac.iter().map(|j| (q.target - j.sj_centre).max(0.0).powi(2) + if j.det_min > 0.0 { GAUSS_WEIGHT } else { NEGATIVE_WEIGHT } * (q.floor - j.sj_min).max(0.0).powi(2)).sum::<f64>() / jac.len().max(1) as f64;
+    fit + mu * short
+}
+
+/// Weight of the node rows whose error is over 0.8 of the max tolerance (a soft bound on the max).
+const BOOST: f64 = 100.0;
+/// Weight of the Gauss-point shortfall against the centre's (det J > 0 matters most).
+const GAUSS_WEIGHT: f64 = 10.0;
+/// And that of an inverted element's Gauss points.
+const NEGATIVE_WEIGHT: f64 = 100.0;
+/// The damping of the step, against a node row's weight.
+const DAMPING: f64 = 1e-3;
+/// LSMR's tolerance and cap per step (a Gauss-Newton step need not be solved exactly).
+const LSMR_TOL: f64 = 1e-2;
+const LSMR_ITERS: usize = 100;
+/// The first penalty weight (the mean squared shortfall is ~1e-3 on a poor spline, the node
+/// error's square ~1e-6 at the tolerance: mu 1e-4 lets both count).
+const MU0: f64 = 1e-4;
+
+/// Optimises `ts.control` (see the module doc); `cells` and `jac` follow. `node_rows` are the
+/// collocation rows at the mesh nodes, `nodes_x` their physical positions.
+#[allow(clippy::too_many_arguments)]
+pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<BezierCell>, jac: &mut Vec<CellJacobian>, node_rows: &Rows, nodes_x: &[Point3], diagonal: f64, q: &Quality) -> Result<QualityReport> {
+    let ne = elements.len();
+    let count_below = |j: &[CellJacobian]| j.iter().filter(|c| c.sj_centre < q.bound).count();
+    let feasible = |j: &[CellJacobian], res: &[Point3]| {
+        let (m, r) = fit_errors(res, diagonal);
+        m <= q.fit_tolerance.0 && r <= q.fit_tolerance.1 && j.iter().all(|c| c.det_min > 0.0)
+    };
+    let mut elems_of: Vec<Vec<u32>> = vec![Vec::new(); ts.anchors.len()];
+    for (e, el) in elements.iter().enumerate() {
+        for &a in &el.funcs {
+            elems_of[a as usize].push(e as u32);
+        }
+    }
+    let mut nodes_of: Vec<Vec<u32>> = vec![Vec::new(); ts.anchors.len()];
+    for (n, r) in node_rows.iter().enumerate() {
+        for &(a, _) in r {
+            nodes_of[a as usize].push(n as u32);
+        }
+    }
+    let mut report = QualityReport { below_before: count_below(jac), ..Default::default() };
+    let start = ts.control.clone();
+    let mut res = residuals(node_rows, &ts.control, nodes_x);
+    // The best state within the tolerance: (elements below the bound, RMS error, state).
+    let rank = |j: &[CellJacobian], res: &[Point3]| (count_below(j), fit_errors(res, diagonal).1);
+    let mut best: Option<((usize, f64), State, f64)> =
+        feasible(jac, &res).then(|| (rank(jac, &res), State { control: ts.control.clone(), cells: cells.clone(), jac: jac.clone() }, 0.0));
+    let mut mu = MU0;
+    let mut damping = DAMPING;
+    let nn = nodes_x.len().max(1) as f64;
+    let tmax = 0.8 * q.fit_tolerance.0 * diagonal;
+    for _ in 0..q.iterations {
+        // The short elements and the Gauss points to lift.
+        let short: Vec<(u32, [f64; 3], f64, f64)> = (0..ne)
+            .into_par_iter()
+            .flat_map_iter(|e| {
+                let j = jac[e];
+                let mut v = Vec::new();
+                if j.sj_centre < q.target {
+                    v.push((e as u32, [0.5; 3], q.target, 1.0));
+                }
+                if !(j.det_min > 0.0) {
+                    // An inverted element: every Gauss point below the floor, and heavier.
+                    v.extend(gauss_points_below(&cells[e], q.floor).into_iter().map(|s| (e as u32, s, q.floor, NEGATIVE_WEIGHT)));
+                } else if j.sj_min < q.floor {
+                    v.push((e as u32, worst_gauss_point(&cells[e]), q.floor, GAUSS_WEIGHT));
+                }
+                v.into_iter()
+            })
+            .collect();
+        if short.is_empty() && fit_errors(&res, diagonal).0 <= 0.8 * q.fit_tolerance.0 {
+            break;
+        }
+        let grads: Vec<(f64, Vec<Point3>)> = short.par_iter().map(|&(e, s, _, _)| sj_gradient(&elements[e as usize], &ts.control, s)).collect();
+        // Unknowns: the coordinates of the short elements' functions.
+        let mut col: HashMap<u32, usize> = HashMap::new();
+        let mut funcs: Vec<u32> = Vec::new();
+        for &(e, ..) in &short {
+            for &a in &elements[e as usize].funcs {
+                col.entry(a).or_insert_with(|| {
+                    funcs.push(a);
+                    funcs.len() - 1
+                });
+            }
+        }
+        // And those of the nodes whose error is near the max tolerance, which the steps must lower.
+        for (n, e) in res.iter().enumerate() {
+            if norm(*e) > tmax {
+                for &(a, _) in &node_rows[n] {
+                    col.entry(a).or_insert_with(|| {
+                        funcs.push(a);
+                        funcs.len() - 1
+                    });
+                }
+            }
+        }
+        let nu = 3 * funcs.len();
+        let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
+        let mut rhs: Vec<f64> = Vec::new();
+        let ws = (mu / ne as f64).sqrt();
+        for ((&(e, _, goal, weight), (sj, g)), _) in short.iter().zip(&grads).zip(0..) {
+            let w = ws * weight.sqrt();
+            let r = rhs.len();
+            for (k, &a) in elements[e as usize].funcs.iter().enumerate() {
+                let c = col[&a];
+                for i in 0..3 {
+                    // Unknowns in units of the diagonal.
+                    trip.push(Triplet::new(r, 3 * c + i, w * g[k][i] * diagonal));
+                }
+            }
+            rhs.push(w * (goal - sj));
+        }
+        // Node rows of the nodes in the unknowns' supports.
+        let mut nodes: Vec<u32> = funcs.iter().flat_map(|&a| nodes_of[a as usize].iter().copied()).collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        for &n in &nodes {
+            let e = res[n as usize];
+            let w = (if norm(e) > tmax { BOOST } else { 1.0 } / nn).sqrt();
+            for i in 0..3 {
+                let r = rhs.len();
+                for &(a, v) in &node_rows[n as usize] {
+                    if let Some(&c) = col.get(&a) {
+                        trip.push(Triplet::new(r, 3 * c + i, w * v));
+                    }
+                }
+                rhs.push(-w * e[i] / diagonal);
+            }
+        }
+        let wd = (damping / nn).sqrt();
+        for u in 0..nu {
+            trip.push(Triplet::new(rhs.len(), u, wd));
+            rhs.push(0.0);
+        }
+        let step = lsmr_solve(rhs.len(), nu, &trip, &rhs, LSMR_TOL, LSMR_ITERS)?;
+        // Line search on the objective.
+        let touched: Vec<u32> = {
+            let mut t: Vec<u32> = funcs.iter().flat_map(|&a| elems_of[a as usize].iter().copied()).collect();
+            t.sort_unstable();
+            t.dedup();
+            t
+        };
+        let f0 = objective(&res, jac, q, diagonal, mu);
+        let base = ts.control.clone();
+        let mut accepted = false;
+        for alpha in [1.0, 0.5, 0.25, 0.125] {
+            let mut trial = base.clone();
+            for (c, &a) in funcs.iter().enumerate() {
+                for i in 0..3 {
+                    trial[a as usize][i] += alpha * diagonal * step[3 * c + i];
+                }
+            }
+            let updated: Vec<(u32, BezierCell, CellJacobian)> = touched
+                .par_iter()
+                .map(|&e| {
+                    let c = bezier_cell(&elements[e as usize], &trial);
+                    let j = cell_jacobian(&c);
+                    (e, c, j)
+                })
+                .collect();
+            let mut tjac = jac.clone();
+            for (e, _, j) in &updated {
+                tjac[*e as usize] = *j;
+            }
+            let tres = residuals(node_rows, &trial, nodes_x);
+            if objective(&tres, &tjac, q, diagonal, mu) < f0 {
+                ts.control = trial;
+                for (e, c, _) in updated {
+                    cells[e as usize] = c;
+                }
+                *jac = tjac;
+                res = tres;
+                accepted = true;
+                break;
+            }
+        }
+        report.steps += 1;
+        let (m, r) = fit_errors(&res, diagonal);
+        if feasible(jac, &res) {
+            let k = rank(jac, &res);
+            if best.as_ref().is_none_or(|(b, ..)| k < *b) {
+                best = Some((k, State { control: ts.control.clone(), cells: cells.clone(), jac: jac.clone() }, mu));
+            }
+        }
+        if !accepted {
+            // A shorter step next time.
+            damping *= 10.0;
+            if damping > 1e3 * DAMPING {
+                break;
+            }
+        } else if m <= 0.9 * q.fit_tolerance.0 && r <= 0.9 * q.fit_tolerance.1 {
+            mu *= 2.0;
+        } else if m > q.fit_tolerance.0 || r > q.fit_tolerance.1 {
+            mu *= 0.5;
+        }
+    }
+    if let Some((_, s, m)) = best {
+        ts.control = s.control;
+        *cells = s.cells;
+        *jac = s.jac;
+        report.mu = m;
+    }
+    report.moved = (0..ts.control.len()).filter(|&a| ts.control[a] != start[a]).count();
+    report.below_after = count_below(jac);
+    Ok(report)
+}
