@@ -48,7 +48,7 @@ pub struct QualityReport {
     pub below_after: usize,
     /// Functions whose control point moved.
     pub moved: usize,
-    /// The penalty weight at the state kept.
+    /// The penalty weight at the state kept (the last one's when no state was within the tolerance).
     pub mu: f64,
 }
 
@@ -345,6 +345,8 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
             mu *= 0.5;
         }
     }
+    // The best state within the tolerance, else the last (its inverted elements go to the repair).
+    report.mu = mu;
     if let Some((_, s, m)) = best {
         ts.control = s.control;
         *cells = s.cells;
