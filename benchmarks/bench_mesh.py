@@ -14,6 +14,7 @@ Targets (printed, not asserted): inverted = 0, min q1 >= 0.3, mean q1 >= 0.78,
 time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at the middle size.
 
 Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R] [--default-only]
+[--survey-max-error-rel R] (the survey at the length bound R instead of the default)
 Each meccano run is a fresh process (`meccano mesh --report`), so peak memory is its own.
 """
 from __future__ import annotations
@@ -80,14 +81,15 @@ def show(title, rep):
     print()
 
 
-def default_survey():
-    """Every bundled surface at the default tolerance; returns the reports of those meshed."""
+def default_survey(tolerance=()):
+    """Every bundled surface at the default tolerance (or at `tolerance`, mesh options such as
+    ``["--max-error-rel", "0.005"]``); returns the reports of those meshed."""
     meshed = {}
     for surface in sorted(DATA.glob("*.obj")):
         s = meccano.read_surface(surface, self_intersections=False, strict=False)
         # Holes are closed (the issue's "made valid by --fill-holes"); genus > 0 takes the polycube path.
         extra = ["--fill-holes"] if any(d["kind"] == "boundary_loop" for d in s.report["defects"]) else []
-        rep, wall = run_meccano(surface, None, extra)
+        rep, wall = run_meccano(surface, None, [*extra, *tolerance])
         if "failed" in rep:
             kinds = ", ".join(sorted({d["kind"] for d in s.report["defects"]}))
             print(f"default {surface.stem} {' '.join(extra)}: not meshed ({kinds}: {rep['failed']})")
@@ -116,10 +118,13 @@ def main() -> None:
     ap.add_argument("--eps-rel", type=float, nargs=3, default=[2e-9, 4.5e-10, 2.6e-10])
     ap.add_argument("--bunny-eps-rel", type=float, default=3e-8)
     ap.add_argument("--default-only", action="store_true", help="only the default-tolerance survey of data/surfaces/")
+    ap.add_argument("--survey-max-error-rel", type=float, default=None,
+                    help="run the survey at this length bound instead of the default tolerance (the lines keep their names)")
     args = ap.parse_args()
     print(f"threads: RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, cores {os.cpu_count()}\n")
+    survey_tol = [] if args.survey_max_error_rel is None else ["--max-error-rel", str(args.survey_max_error_rel)]
     if args.default_only:
-        print_default_lines(default_survey())
+        print_default_lines(default_survey(survey_tol))
         return
     nef = DATA / "nefertiti.obj"
     results = []
@@ -133,7 +138,7 @@ def main() -> None:
     show(f"meccano bunny --fill-holes --eps-rel {args.bunny_eps_rel:g}", b_rep)
     tb_rep, tb_s = run_tetgen(DATA / "stanford-bunny.obj", fill_holes=True)
     show(f"TetGen -pq1.2Y bunny ({tb_s:.2f} s)", tb_rep)
-    meshed = default_survey()
+    meshed = default_survey(survey_tol)
     mid = results[1][1]
     if "failed" in mid:
         print(f"meccano_s=failed ({mid['failed']})")

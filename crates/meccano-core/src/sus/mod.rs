@@ -14,6 +14,7 @@
 
 pub mod chart;
 pub mod colouring;
+pub mod global;
 pub mod local;
 pub mod objective;
 pub mod submesh;
