@@ -15,6 +15,7 @@ time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at t
 
 Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R] [--default-only]
 [--survey-max-error-rel R] (the survey at the length bound R instead of the default)
+[--polish-sweeps N] (every meccano run polished, `meccano mesh --polish-sweeps N`)
 Each meccano run is a fresh process (`meccano mesh --report`), so peak memory is its own.
 """
 from __future__ import annotations
@@ -34,6 +35,8 @@ import meccano
 from meccano.report import format_quality_table
 
 ROOT = Path(__file__).resolve().parent.parent
+# `meccano mesh` options every meccano run of this script takes (--polish-sweeps N).
+POLISH: list[str] = []
 DATA = ROOT / "data" / "surfaces"
 
 
@@ -43,7 +46,7 @@ def run_meccano(surface, eps_rel, extra=()):
         rep = Path(d) / "r.json"
         tol = [] if eps_rel is None else ["--eps-rel", str(eps_rel)]
         cmd = [sys.executable, "-m", "meccano", "mesh", str(surface), "-o", str(Path(d) / "m.vtu"),
-               *tol, "--report", str(rep), "--quiet", *extra]
+               *tol, "--report", str(rep), "--quiet", *extra, *POLISH]
         t0 = time.perf_counter()
         r = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
@@ -120,7 +123,10 @@ def main() -> None:
     ap.add_argument("--default-only", action="store_true", help="only the default-tolerance survey of data/surfaces/")
     ap.add_argument("--survey-max-error-rel", type=float, default=None,
                     help="run the survey at this length bound instead of the default tolerance (the lines keep their names)")
+    ap.add_argument("--polish-sweeps", type=int, default=0, help="pass --polish-sweeps N to every meccano run")
     args = ap.parse_args()
+    if args.polish_sweeps:
+        POLISH[:] = ["--polish-sweeps", str(args.polish_sweeps)]
     print(f"threads: RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, cores {os.cpu_count()}\n")
     survey_tol = [] if args.survey_max_error_rel is None else ["--max-error-rel", str(args.survey_max_error_rel)]
     if args.default_only:

@@ -150,6 +150,22 @@ def test_inputs_are_not_modified_and_bad_options_are_typed():
         meccano.mesh(v, f, eps_rel=-1.0)
 
 
+def test_polish_raises_mean_quality_and_keeps_the_minimum_and_the_bound():
+    """--polish-sweeps: more SUS sweeps after untangling, the boundary sliding on the surface
+    within the bound the mesh had; same elements, valid, mean q1 up, min q1 and bound not worse."""
+    v, f = star_surface()
+    plain = meccano.mesh(v, f, eps_rel=1e-6, min_level=6)
+    polished = meccano.mesh(v, f, eps_rel=1e-6, min_level=6, polish_sweeps=100)
+    assert np.array_equal(plain.tets, polished.tets)
+    assert polished.report["inverted"] == 0
+    assert polished.report["q1"]["mean"] > plain.report["q1"]["mean"] + 1e-3
+    assert polished.report["q1"]["min"] >= plain.report["q1"]["min"]
+    assert polished.report["hausdorff_bound_rel"] <= plain.report["hausdorff_bound_rel"] * (1 + 1e-12)
+    assert (signed_volumes(np.asarray(polished.parametric), np.asarray(polished.tets)) > 0).all()
+    with pytest.raises(meccano.MeccanoError, match="polish_sweeps"):
+        meccano.mesh(v, f, polish_sweeps=-1)
+
+
 def test_bad_surfaces_are_rejected_before_any_work():
     v, f = star_surface(n=6)
     with pytest.raises(OpenSurfaceError):

@@ -77,7 +77,7 @@ def _progress_bar(enabled: bool):
 def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None, *, max_error: float | None = None,
          max_error_rel: float | None = None, fill_holes: bool = False,
          merge_tolerance: float = DEFAULT_MERGE_TOLERANCE, min_level: int = 9, max_level: int = 30,
-         max_sweeps: int = 300, progress: bool = False, polycube=None) -> MeshResult:
+         max_sweeps: int = 300, polish_sweeps: int = 0, progress: bool = False, polycube=None) -> MeshResult:
     """Mesh the solid bounded by a surface.
 
     vertices: #V by 3 float; faces: #F by 3 int (0-based). The inputs are not modified.
@@ -90,6 +90,9 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     fill_holes: close holes first (as ``meccano check --fill-holes``).
     min_level: uniform bisections before adapting (3 per halving; 9 = 8 cubes per side).
     max_level: no element is bisected more often than this.
+    polish_sweeps: after SUS has made the mesh valid, up to this many more SUS sweeps to a tighter
+    settling test, boundary nodes sliding on the surface within the distance bound the mesh has
+    then (0: none). Raises the quality at a cost in time (docs/parts/mesher.md).
     polycube: a :class:`meccano.polycube.Polycube` (cubes, placement, and the map of the
     surface's vertices, in the input's vertex order, onto its boundary): the meccano for a
     solid of genus > 0 (or any genus), instead of the cube. The report then holds ``polycube``
@@ -105,7 +108,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     :class:`meccano.MeccanoError` for a failed stage.
     """
     mesh_options(eps=eps, eps_rel=eps_rel, max_error=max_error, max_error_rel=max_error_rel, min_level=min_level,
-                 max_level=max_level, max_sweeps=max_sweeps)
+                 max_level=max_level, max_sweeps=max_sweeps, polish_sweeps=polish_sweeps)
     t0 = time.perf_counter()
     surf = check_surface(vertices, faces, merge_tolerance=merge_tolerance, fill_holes=fill_holes)
     vertex_map = None
@@ -133,7 +136,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
         tol = [None if x is None else float(x) for x in (eps, eps_rel, max_error, max_error_rel)]
         if polycube is None:
             out = _core.mesh_surface(surf.vertices, surf.faces, *tol, int(min_level), int(max_level),
-                                     int(max_sweeps), update)
+                                     int(max_sweeps), int(polish_sweeps), update)
         else:
             # an automatic polycube's map is of the solid turned to the axes: the core meshes it turned
             turn = None if polycube.rotation is None else np.asarray(polycube.rotation, dtype=np.float64).tolist()
@@ -141,7 +144,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
                 out = _core.mesh_polycube(surf.vertices, surf.faces, np.asarray(polycube.cubes, dtype=np.int64), vertex_map,
                                           None if polycube.origin is None else [float(x) for x in polycube.origin],
                                           polycube.edge, turn, *tol, int(min_level), int(max_level),
-                                          int(max_sweeps), update)
+                                          int(max_sweeps), int(polish_sweeps), update)
             except _core.PolycubeError as e:
                 raise named(e) from None
     finally:

@@ -5,7 +5,7 @@
 //! (quality by kind of element, parametric validity). `GRID_ONLY=1` stops after the folded-grid
 //! counts; `FILL_HOLES=1` closes holes first. Options, default as in `MeshOptions`:
 //! SAMPLE_RATIO, MAX_LEVEL, MAX_ANGLE, SUS_EPS, SUS_TOL, SUS_SWEEPS, SUS_STALL, SUS_POWER,
-//! SUS_WAKE, SUS_KAPPA (condition-number objective), GLOBAL_ITERATIONS, LABELLING
+//! SUS_WAKE, SUS_KAPPA (condition-number objective), POLISH_SWEEPS, NEWTON_IT, LABELLING
 //! (flow | tutte | central: the only labelling tried), ORIENTATIONS (solved), ORIENTATION_RANK.
 use meccano_core::bisection::Polycube;
 use meccano_core::geometry::bbox_diagonal;
@@ -249,11 +249,8 @@ fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
     if let Some(x) = var("NEWTON_IT") {
         o.sus.newton.max_iterations = x as usize;
     }
-    if let Some(x) = var("POLISH_TOL") {
-        o.polish_tolerance = x;
-    }
-    if let Some(x) = var("GLOBAL_ITERATIONS") {
-        o.global.iterations = x as usize;
+    if let Some(x) = var("POLISH_SWEEPS") {
+        o.polish_sweeps = x as usize;
     }
     if std::env::var("SUS_KAPPA").is_ok() {
         o.sus.metric = meccano_core::sus::objective::Metric::ConditionNumber;

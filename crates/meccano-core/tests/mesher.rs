@@ -301,3 +301,45 @@ fn a_length_tolerance_bounds_the_distance_to_the_surface_both_ways_and_keeps_the
         last = m.tets.len();
     }
 }
+
+/// The polish (more SUS sweeps after the mesh is valid, the boundary sliding through Pi within
+/// the distance bound it had): the mean quality rises, the minimum and the bound do not get
+/// worse, the mesh stays valid with every boundary node on Pi of its meccano position and a
+/// positive parametric mesh, and one thread or two give the same mesh.
+#[test]
+fn polish_raises_mean_quality_and_keeps_the_bound_the_boundary_and_the_parameterization() {
+    use meccano_core::param::boundary_map::BoundaryMap;
+    use meccano_core::param::parameterize;
+    let (v, f) = bumpy().triangulate(12);
+    let map = parameterize(&v, &f, &Default::default()).unwrap();
+    let diag = meccano_core::geometry::bbox_diagonal(&v);
+    let go = |polish_sweeps: usize, threads: usize| {
+        let opts = MeshOptions { tolerance: Tolerance::Relative(2e-6), min_level: 6, polish_sweeps, ..MeshOptions::default() };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| mesh_solid(&map, &v, &f, &opts, &mut |_, _, _| {}).unwrap())
+    };
+    let (plain, polished) = (go(0, 2), go(100, 2));
+    assert_eq!(plain.tets.len(), polished.tets.len());
+    let q = |m: &MeshOutput| (m.report.quality.q1.min, m.report.quality.q1.mean);
+    assert_eq!(polished.report.quality.inverted, 0);
+    assert!(q(&polished).1 > q(&plain).1 + 1e-3, "mean q1 {} -> {}", q(&plain).1, q(&polished).1);
+    assert!(q(&polished).0 >= q(&plain).0, "min q1 {} -> {}", q(&plain).0, q(&polished).0);
+    assert!(polished.hausdorff_bound <= plain.hausdorff_bound * (1.0 + 1e-12), "bound {} -> {}", plain.hausdorff_bound, polished.hausdorff_bound);
+    assert!(polished.sus_sweeps > plain.sus_sweeps);
+    let p = |v: u32| polished.parametric[v as usize];
+    for (i, t) in polished.tets.iter().enumerate() {
+        assert_eq!(orient3d(p(t[0]), p(t[1]), p(t[2]), p(t[3])), Ordering::Greater, "parametric image of tet {i} not positive");
+    }
+    for (i, &b) in polished.boundary.iter().enumerate() {
+        if b {
+            let on = map.map_point(polished.unit[i]).unwrap();
+            assert!(norm(sub(on, polished.points[i])) <= 1e-9 * diag, "node {i} is {} off Pi", norm(sub(on, polished.points[i])));
+            // Its parametric coordinate is its meccano position.
+            let u = map.unit_to_user(polished.unit[i]);
+            assert!(norm(sub(u, polished.parametric[i])) <= 1e-12 * diag, "node {i}: parametric {:?} vs meccano {u:?}", polished.parametric[i]);
+        }
+    }
+    let one = go(100, 1);
+    assert_eq!(one.points, polished.points);
+    assert_eq!(one.parametric, polished.parametric);
+}

@@ -49,12 +49,15 @@ def add_mesh_options(p):
     p.add_argument("--fill-holes", action="store_true", help="close the surface's holes first")
     p.add_argument("--min-level", type=int, default=9,
                    help=f"uniform bisections before adapting, 0 to {MAX_LEVEL} (default 9)")
+    p.add_argument("--polish-sweeps", type=int, default=0, metavar="N",
+                   help="after untangling, up to N more SUS sweeps with the boundary sliding on the surface within "
+                        "its distance bound: better quality, more time (default 0: none)")
 
 
 def mesh_kwargs(args) -> dict:
     """The keyword arguments of :func:`meccano.mesh` from parsed options, checked."""
     kw = dict(eps=args.eps, eps_rel=args.eps_rel, max_error=args.max_error, max_error_rel=args.max_error_rel,
-              fill_holes=args.fill_holes, min_level=args.min_level)
+              fill_holes=args.fill_holes, min_level=args.min_level, polish_sweeps=args.polish_sweeps)
     mesh_options(**{k: v for k, v in kw.items() if k != "fill_holes"})
     return kw
 

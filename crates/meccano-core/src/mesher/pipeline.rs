@@ -24,7 +24,6 @@ use crate::geometry::{bbox_diagonal, Point3};
 use crate::param::polycube::Place;
 use crate::sus::chart::BoundaryChart;
 use crate::sus::submesh::Submeshes;
-use crate::sus::global::{smooth_globally, GlobalOptions};
 use crate::sus::sweep::{untangle_and_smooth, BoundaryMode, StopReason, SusOptions, SusOutcome, SweepRecord};
 use std::cmp::Ordering;
 use std::sync::atomic::{AtomicU64, Ordering as Mem};
@@ -48,10 +47,10 @@ pub struct MeshOptions {
     /// elements SUS cannot untangle (the folds sit where the cube's edges and corners land).
     pub map_attempts: usize,
     pub sus: SusOptions,
-    /// The smoothing of every node at once after SUS has made the mesh valid (0 iterations:
-    /// none).
-    pub global: GlobalOptions,
-    pub polish_tolerance: f64,
+    /// SUS sweeps at most after SUS has made the mesh valid, to a tighter settling test, the
+    /// boundary kept within the distance bound it has then (0: none, the default). They raise
+    /// the quality at a cost in time (docs/parts/mesher.md).
+    pub polish_sweeps: usize,
 }
 
 /// Default tolerance: the paper's d(T) <= 2e-7 x (bounding-box diagonal)^3. The length bound
@@ -74,8 +73,7 @@ impl Default for MeshOptions {
             untangle_retries: 3,
             map_attempts: 3,
             sus,
-            global: GlobalOptions { iterations: 0, ..GlobalOptions::default() },
-            polish_tolerance: 1e-3,
+            polish_sweeps: 0,
         }
     }
 }
@@ -415,6 +413,7 @@ pub struct Attempt {
 /// Maps the forest's current leaf mesh onto the solid and untangles it once (no retry, no
 /// parametric repair): the stage [`mesh_solid`] repeats, public so diagnostics can inspect a
 /// failed attempt. Stage times are added to `times`.
+#[allow(clippy::too_many_arguments)]
 pub fn map_and_untangle(
     map: &dyn BoundaryMap,
     forest: &crate::bisection::Forest,
@@ -465,8 +464,8 @@ pub fn map_and_untangle(
     let mut chart = MeccanoChart::new(map, &unit, &tets, &boundary, guard)?;
     chart.bound = bound.map(|b| (index, b));
     let mut outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
-    if outcome.valid() && (opts.global.iterations > 0 || opts.polish_tolerance < opts.sus.tolerance) {
-        outcome = smooth_all_at_once(outcome, &tets, &boundary, &mut chart, index, opts)?;
+    if outcome.valid() && opts.polish_sweeps > 0 {
+        outcome = polish(outcome, &tets, &boundary, &mut chart, index, opts)?;
     }
     times.sus += t.elapsed().as_secs_f64();
     progress("sus", 1, 1);
@@ -475,59 +474,28 @@ pub fn map_and_untangle(
     Ok(Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome })
 }
 
-/// SUS's valid mesh smoothed over every node at once ([`smooth_globally`]: inner nodes, and
-/// boundary nodes sliding through the chart), then polished by SUS sweeps; one log of both SUS
-/// runs. Without a length tolerance the slides are held to the distance bound max e(F) the
-/// mesh has when this starts: sliding freely, the boundary nodes drift off the surface's
-/// curved parts (spot at the default: sampled Hausdorff 1.5 % -> 3.3 %).
-fn smooth_all_at_once<'a>(first: SusOutcome, tets: &[[u32; 4]], boundary: &[bool], chart: &mut MeccanoChart<'a>, index: &'a ErrorIndex<'a>, opts: &MeshOptions) -> Result<SusOutcome> {
+/// More SUS sweeps on a valid mesh, to a tighter settling test ([`MeshOptions::polish_sweeps`]),
+/// with the boundary nodes still sliding through Pi; one log of both runs. Without a length
+/// tolerance the slides are held to the distance bound max e(F) the mesh has when this starts:
+/// sliding freely the boundary drifts off the surface's curved parts (spot at the default,
+/// sampled Hausdorff 1.5 % -> 1.9 % for the same quality).
+fn polish<'a>(first: SusOutcome, tets: &[[u32; 4]], boundary: &[bool], chart: &mut MeccanoChart<'a>, index: &'a ErrorIndex<'a>, opts: &MeshOptions) -> Result<SusOutcome> {
     if chart.bound.is_none() {
         let unit: Vec<Point3> = (0..boundary.len() as u32).map(|v| chart.unit_of(v)).collect();
         chart.bound = Some((index, boundary_bound(index, &unit, &first.points, tets)?));
     }
-    let inner: Vec<bool> = boundary.iter().map(|&b| !b).collect();
-    let fixed = std::env::var("GLOBAL_FIXED").is_ok();
-    let start = if opts.global.iterations > 0 {
-        let global = smooth_globally(&first.points, tets, &inner, if fixed { None } else { Some(&*chart as &dyn crate::sus::chart::BoundaryChart) }, &opts.global)?;
-        if std::env::var("GLOBAL_DEBUG").is_ok() {
-            eprintln!("global: {} iterations, mean eta {:?}", global.iterations, global.mean_distortion);
-        }
-        global.points
-    } else {
-        first.points.clone()
-    };
-    let polish = SusOptions { tolerance: opts.polish_tolerance.min(opts.sus.tolerance), max_sweeps: std::env::var("POLISH_SWEEPS").ok().map_or(opts.sus.max_sweeps, |v| v.parse().unwrap()), ..opts.sus };
-    let fixed = match std::env::var("POLISH_BELOW").ok().map(|v| v.parse::<f64>().unwrap()) {
-        Some(below) => {
-            let (q, _) = crate::geometry::quality::mesh_q1(&start, tets);
-            let rings: usize = std::env::var("POLISH_RINGS").ok().map_or(2, |v| v.parse().unwrap());
-            let mut near = vec![false; boundary.len()];
-            let mut frontier: Vec<u32> = tets.iter().zip(&q).filter(|(_, &q)| q < below).flat_map(|(t, _)| *t).collect();
-            frontier.iter().for_each(|&v| near[v as usize] = true);
-            let sub = crate::sus::submesh::Submeshes::new(boundary.len(), tets)?;
-            for _ in 0..rings {
-                let mut next = Vec::new();
-                for v in frontier {
-                    for &w in sub.opposite(v).iter().flatten() {
-                        if !near[w as usize] {
-                            near[w as usize] = true;
-                            next.push(w);
-                        }
-                    }
-                }
-                frontier = next;
-            }
-            eprintln!("polish: {} of {} nodes", near.iter().filter(|&&b| b).count(), near.len());
-            near.iter().map(|&b| !b).collect()
-        }
-        None => Vec::new(),
-    };
-    let polished = untangle_and_smooth(&start, tets, &fixed, BoundaryMode::Sliding(&*chart), &polish)?;
+    let sus = SusOptions { tolerance: POLISH_TOLERANCE.min(opts.sus.tolerance), max_sweeps: opts.polish_sweeps, ..opts.sus };
+    let polished = untangle_and_smooth(&first.points, tets, &[], BoundaryMode::Sliding(&*chart), &sus)?;
     let mut log = first.log;
     let base = log.len() - 1;
     log.extend(polished.log.iter().skip(1).map(|r| SweepRecord { sweep: r.sweep + base, ..*r }));
     Ok(SusOutcome { log, ..polished })
 }
+
+/// The polish stops once a sweep changes mean q1 by less than this fraction (SUS's own test is
+/// 1e-3, where the sliding boundary is still far from settled: spot, 57 sweeps, mean q1 0.697;
+/// 127 sweeps to 1e-4 give 0.714).
+const POLISH_TOLERANCE: f64 = 1e-4;
 
 /// The parametric coordinates, the report and the output of a valid attempt.
 #[allow(clippy::too_many_arguments)]

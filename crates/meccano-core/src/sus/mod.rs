@@ -14,7 +14,6 @@
 
 pub mod chart;
 pub mod colouring;
-pub mod global;
 pub mod local;
 pub mod objective;
 pub mod submesh;

@@ -118,7 +118,7 @@ impl Rng {
 /// The cube mesh (chords split) with its boundary nodes projected onto the ellipsoid with
 /// semi-axes `a` along rays from the centre and its inner nodes left in place. Also returns
 /// the cube positions (for the chart).
-pub(crate) fn tangled_ellipsoid(n: usize, a: [f64; 3]) -> (Vec<Point3>, Vec<[u32; 4]>, Vec<Point3>) {
+fn tangled_ellipsoid(n: usize, a: [f64; 3]) -> (Vec<Point3>, Vec<[u32; 4]>, Vec<Point3>) {
     let (mut cube, mut tets) = kuhn_cube(n);
     assert_eq!(split_chords(&mut cube, &mut tets), 12 * (n - 1));
     assert_solvable(&cube, &tets);
