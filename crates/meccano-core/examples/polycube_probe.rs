@@ -104,6 +104,7 @@ fn main() {
         &forest,
         &opts,
         SlideGuard::CubeFaces,
+        &index,
         None,
         &mut StageTimes::default(),
         &mut |_, _, _| {},

@@ -24,7 +24,7 @@ use crate::geometry::{bbox_diagonal, Point3};
 use crate::param::polycube::Place;
 use crate::sus::chart::BoundaryChart;
 use crate::sus::submesh::Submeshes;
-use crate::sus::sweep::{untangle_and_smooth, BoundaryMode, StopReason, SusOptions};
+use crate::sus::sweep::{untangle_and_smooth, BoundaryMode, StopReason, SusOptions, SusOutcome, SweepRecord};
 use std::cmp::Ordering;
 use std::sync::atomic::{AtomicU64, Ordering as Mem};
 use std::time::Instant;
@@ -50,6 +50,10 @@ pub struct MeshOptions {
     /// (usize::MAX: no limit; [`mesh_surface`] bounds its later maps by the first map's mesh).
     pub max_leaves: usize,
     pub sus: SusOptions,
+    /// SUS sweeps at most after SUS has made the mesh valid, to a tighter settling test, the
+    /// boundary kept within the distance bound it has then (0: none, the default). They raise
+    /// the quality at a cost in time (docs/parts/mesher.md).
+    pub polish_sweeps: usize,
 }
 
 /// How many times the first map's elements a later cube orientation's refinement may build:
@@ -79,6 +83,7 @@ impl Default for MeshOptions {
             map_attempts: 3,
             max_leaves: usize::MAX,
             sus,
+            polish_sweeps: 0,
         }
     }
 }
@@ -349,13 +354,13 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
         });
     }
     // A length tolerance holds through SUS too: slides that would take a face beyond it are refused.
-    let bound = opts.tolerance.is_length().then_some((&index, eps));
+    let bound = opts.tolerance.is_length().then_some(eps);
     times.refine = t.elapsed().as_secs_f64();
     let mut retries = 0;
     let mut best_left: Option<usize> = None;
     let mut guard = SlideGuard::CubeFaces;
     loop {
-        let attempt = map_and_untangle(map, &forest, opts, guard, bound, &mut times, progress)?;
+        let attempt = map_and_untangle(map, &forest, opts, guard, &index, bound, &mut times, progress)?;
         if attempt.outcome.valid() {
             // In the output's own coordinates, so rounding cannot flip a thin parametric element.
             let t = Instant::now();
@@ -430,12 +435,14 @@ pub struct Attempt {
 /// Maps the forest's current leaf mesh onto the solid and untangles it once (no retry, no
 /// parametric repair): the stage [`mesh_solid`] repeats, public so diagnostics can inspect a
 /// failed attempt. Stage times are added to `times`.
+#[allow(clippy::too_many_arguments)]
 pub fn map_and_untangle(
     map: &dyn BoundaryMap,
     forest: &crate::bisection::Forest,
     opts: &MeshOptions,
     guard: SlideGuard,
-    bound: Option<(&ErrorIndex, f64)>,
+    index: &ErrorIndex,
+    bound: Option<f64>,
     times: &mut StageTimes,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Attempt> {
@@ -477,14 +484,40 @@ pub fn map_and_untangle(
     // SUS, boundary nodes sliding on the surface in their cube-face coordinates.
     let t = Instant::now();
     let mut chart = MeccanoChart::new(map, &unit, &tets, &boundary, guard)?;
-    chart.bound = bound;
-    let outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
+    chart.bound = bound.map(|b| (index, b));
+    let mut outcome = untangle_and_smooth(&placed, &tets, &[], BoundaryMode::Sliding(&chart), &opts.sus)?;
+    if outcome.valid() && opts.polish_sweeps > 0 {
+        outcome = polish(outcome, &tets, &boundary, &mut chart, index, opts)?;
+    }
     times.sus += t.elapsed().as_secs_f64();
     progress("sus", 1, 1);
     // The chart has followed every accepted slide: its positions are the final meccano ones.
     let unit = (0..n as u32).map(|v| chart.unit_of(v)).collect();
     Ok(Attempt { unit, tets, boundary, leaf_of_tet, forest_leaves, chord_splits, outcome })
 }
+
+/// More SUS sweeps on a valid mesh, to a tighter settling test ([`MeshOptions::polish_sweeps`]),
+/// with the boundary nodes still sliding through Pi; one log of both runs. Without a length
+/// tolerance the slides are held to the distance bound max e(F) the mesh has when this starts:
+/// sliding freely the boundary drifts off the surface's curved parts (spot at the default,
+/// sampled Hausdorff 1.5 % -> 1.9 % for the same quality).
+fn polish<'a>(first: SusOutcome, tets: &[[u32; 4]], boundary: &[bool], chart: &mut MeccanoChart<'a>, index: &'a ErrorIndex<'a>, opts: &MeshOptions) -> Result<SusOutcome> {
+    if chart.bound.is_none() {
+        let unit: Vec<Point3> = (0..boundary.len() as u32).map(|v| chart.unit_of(v)).collect();
+        chart.bound = Some((index, boundary_bound(index, &unit, &first.points, tets)?));
+    }
+    let sus = SusOptions { tolerance: POLISH_TOLERANCE.min(opts.sus.tolerance), max_sweeps: opts.polish_sweeps, ..opts.sus };
+    let polished = untangle_and_smooth(&first.points, tets, &[], BoundaryMode::Sliding(&*chart), &sus)?;
+    let mut log = first.log;
+    let base = log.len() - 1;
+    log.extend(polished.log.iter().skip(1).map(|r| SweepRecord { sweep: r.sweep + base, ..*r }));
+    Ok(SusOutcome { log, ..polished })
+}
+
+/// The polish stops once a sweep changes mean q1 by less than this fraction (SUS's own test is
+/// 1e-3, where the sliding boundary is still far from settled: spot, 57 sweeps, mean q1 0.697;
+/// 127 sweeps to 1e-4 give 0.714).
+const POLISH_TOLERANCE: f64 = 1e-4;
 
 /// The parametric coordinates, the report and the output of a valid attempt.
 #[allow(clippy::too_many_arguments)]
