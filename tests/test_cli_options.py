@@ -102,3 +102,16 @@ def test_the_python_api_raises_option_error():
     with pytest.raises(OptionError, match="one tolerance at most"):
         meccano.mesh(np.zeros((4, 3)), np.zeros((4, 3), int), eps=1.0, eps_rel=1.0)
     assert issubclass(OptionError, meccano.MeccanoError)
+
+
+def test_the_default_tolerance_the_help_names_is_the_one_the_core_meshes_at(capsys):
+    from meccano import _core
+    with pytest.raises(SystemExit) as stop:
+        main(["mesh", "--help"])
+    assert stop.value.code == 0
+    assert f"(default {_core.DEFAULT_EPS_REL:g})" in capsys.readouterr().out
+    s = meccano.read_surface(SPOT)
+    tets = lambda **tol: meccano.mesh(s.vertices, s.faces, **tol).report["tets"]  # noqa: E731
+    default = tets()
+    assert tets(eps_rel=_core.DEFAULT_EPS_REL) == default
+    assert tets(eps_rel=8 * _core.DEFAULT_EPS_REL) != default  # the tolerance tells meshes apart

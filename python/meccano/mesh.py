@@ -27,8 +27,9 @@ from .surface import DEFAULT_MERGE_TOLERANCE, check_surface
 
 #: Default tolerance: the paper's d(T) <= DEFAULT_EPS_REL * (bounding-box diagonal)^3. A
 #: guaranteed distance is max_error_rel (0.5 %: ``max_error_rel=5e-3``); not the default yet, as
-#: it costs quality on some solids (docs/parts/mesher.md).
-DEFAULT_EPS_REL = 2e-7
+#: it costs quality on some solids (docs/parts/mesher.md). The value is the core's
+#: (``meccano_core::mesher::pipeline::DEFAULT_EPS_REL``), so the CLI's help names what is used.
+DEFAULT_EPS_REL = _core.DEFAULT_EPS_REL
 STAGES = ("param", "refine", "chords", "map", "relocate", "sus", "report")
 
 

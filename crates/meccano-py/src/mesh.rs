@@ -237,6 +237,8 @@ fn polycube_boundary_mesh<'py>(py: Python<'py>, cubes: PyReadonlyArray2<'py, i64
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // The default d(T) tolerance, so Python (the CLI's help) names the core's value.
+    m.add("DEFAULT_EPS_REL", pipeline::DEFAULT_EPS_REL)?;
     m.add_function(wrap_pyfunction!(polycube_boundary_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(mesh_surface, m)?)?;
     m.add_function(wrap_pyfunction!(mesh_polycube, m)?)?;
