@@ -9,11 +9,14 @@ then every surface in data/surfaces/ at the default tolerance (``--fill-holes`` 
 needs it; refused surfaces are listed and left out) and default_hausdorff_rel_max (the largest
 sampled two-sided Hausdorff distance over them), default_bound_rel_max (the largest bound the
 mesher measured), default_min_q1 and default_mean_q1 (the worst over them).
+With ``--max-error-rel R`` the survey runs every surface at that length tolerance instead of the
+default (``meccano mesh --max-error-rel R``) and its lines are named survey_* after a line
+survey_max_error_rel=R; the Table 1 runs keep their --eps-rel.
 
 Targets (printed, not asserted): inverted = 0, min q1 >= 0.3, mean q1 >= 0.78,
 time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at the middle size.
 
-Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R] [--default-only]
+Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R] [--default-only] [--max-error-rel R]
 Each meccano run is a fresh process (`meccano mesh --report`), so peak memory is its own.
 """
 from __future__ import annotations
@@ -80,33 +83,41 @@ def show(title, rep):
     print()
 
 
-def default_survey():
-    """Every bundled surface at the default tolerance; returns the reports of those meshed."""
+def default_survey(max_error_rel=None):
+    """Every bundled surface at the default tolerance, or at the length tolerance max_error_rel
+    when given; returns the reports of those meshed."""
+    name = "default" if max_error_rel is None else f"--max-error-rel {max_error_rel:g}"
+    tol = [] if max_error_rel is None else ["--max-error-rel", str(max_error_rel)]
     meshed = {}
     for surface in sorted(DATA.glob("*.obj")):
         s = meccano.read_surface(surface, self_intersections=False, strict=False)
         # Holes are closed (the issue's "made valid by --fill-holes"); genus > 0 takes the polycube path.
         extra = ["--fill-holes"] if any(d["kind"] == "boundary_loop" for d in s.report["defects"]) else []
-        rep, wall = run_meccano(surface, None, extra)
+        rep, wall = run_meccano(surface, None, [*tol, *extra])
         if "failed" in rep:
             kinds = ", ".join(sorted({d["kind"] for d in s.report["defects"]}))
-            print(f"default {surface.stem} {' '.join(extra)}: not meshed ({kinds}: {rep['failed']})")
+            print(f"{name} {surface.stem} {' '.join(extra)}: not meshed ({kinds}: {rep['failed']})")
             continue
         meshed[surface.stem] = rep
-        print(f"default {surface.stem} {' '.join(extra)}: {rep['tets']} tets, min q1 {rep['q1']['min']:.4f}, "
+        print(f"{name} {surface.stem} {' '.join(extra)}: {rep['tets']} tets, min q1 {rep['q1']['min']:.4f}, "
               f"mean q1 {rep['q1']['mean']:.4f}, inverted {rep['inverted']}, "
               f"hausdorff {100 * rep['hausdorff_rel']:.3f}%, bound {100 * rep['hausdorff_bound_rel']:.3f}%, "
               f"{rep['times']['total']:.2f} s")
     return meshed
 
 
-def print_default_lines(meshed):
+def print_default_lines(meshed, max_error_rel=None):
+    """The survey's lines: default_* at the default, survey_* at a given length tolerance."""
     reps = list(meshed.values())
-    print(f"default_surfaces={','.join(meshed)}")
-    print(f"default_hausdorff_rel_max={max(r['hausdorff_rel'] for r in reps):.5f}")
-    print(f"default_bound_rel_max={max(r['hausdorff_bound_rel'] for r in reps):.5f}")
-    print(f"default_min_q1={min(r['q1']['min'] for r in reps):.4f}")
-    print(f"default_mean_q1={min(r['q1']['mean'] for r in reps):.4f}")
+    key = "default"
+    if max_error_rel is not None:
+        key = "survey"
+        print(f"survey_max_error_rel={max_error_rel:g}")
+    print(f"{key}_surfaces={','.join(meshed)}")
+    print(f"{key}_hausdorff_rel_max={max(r['hausdorff_rel'] for r in reps):.5f}")
+    print(f"{key}_bound_rel_max={max(r['hausdorff_bound_rel'] for r in reps):.5f}")
+    print(f"{key}_min_q1={min(r['q1']['min'] for r in reps):.4f}")
+    print(f"{key}_mean_q1={min(r['q1']['mean'] for r in reps):.4f}")
 
 
 def main() -> None:
@@ -116,10 +127,12 @@ def main() -> None:
     ap.add_argument("--eps-rel", type=float, nargs=3, default=[2e-9, 4.5e-10, 2.6e-10])
     ap.add_argument("--bunny-eps-rel", type=float, default=3e-8)
     ap.add_argument("--default-only", action="store_true", help="only the default-tolerance survey of data/surfaces/")
+    ap.add_argument("--max-error-rel", type=float, default=None, metavar="R",
+                    help="run the survey of data/surfaces/ at this length tolerance (meccano mesh --max-error-rel R) instead of the default")
     args = ap.parse_args()
     print(f"threads: RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, cores {os.cpu_count()}\n")
     if args.default_only:
-        print_default_lines(default_survey())
+        print_default_lines(default_survey(args.max_error_rel), args.max_error_rel)
         return
     nef = DATA / "nefertiti.obj"
     results = []
@@ -133,12 +146,12 @@ def main() -> None:
     show(f"meccano bunny --fill-holes --eps-rel {args.bunny_eps_rel:g}", b_rep)
     tb_rep, tb_s = run_tetgen(DATA / "stanford-bunny.obj", fill_holes=True)
     show(f"TetGen -pq1.2Y bunny ({tb_s:.2f} s)", tb_rep)
-    meshed = default_survey()
+    meshed = default_survey(args.max_error_rel)
     mid = results[1][1]
     if "failed" in mid:
         print(f"meccano_s=failed ({mid['failed']})")
         print(f"tetgen_s={tg_s:.3f}")
-        print_default_lines(meshed)
+        print_default_lines(meshed, args.max_error_rel)
         return
     print(f"meccano_s={mid['times']['total']:.3f}")
     print(f"tetgen_s={tg_s:.3f}")
@@ -148,7 +161,7 @@ def main() -> None:
     print(f"inverted={mid['inverted']}")
     print(f"hausdorff_rel={mid['hausdorff_rel']:.5f}")
     print(f"peak_bytes_per_tet={mid['peak_memory_bytes'] / mid['tets']:.0f}")
-    print_default_lines(meshed)
+    print_default_lines(meshed, args.max_error_rel)
 
 
 if __name__ == "__main__":

@@ -104,3 +104,23 @@ def test_an_absolute_bound_is_in_the_models_units():
     res = meccano.mesh(v * 1000.0, f, max_error=0.01 * diag * 1000.0)
     check_bound(v * 1000.0, f, res, 0.01)
 
+
+
+def test_the_benchmark_survey_runs_at_a_given_length_tolerance(tmp_path, monkeypatch, capsys):
+    # bench_mesh.py --max-error-rel R: every survey run is `meccano mesh --max-error-rel R`, and
+    # its lines say so (survey_*, not default_*).
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bench_mesh", DATA.parent.parent / "benchmarks" / "bench_mesh.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    (tmp_path / "spot.obj").write_bytes((DATA / "spot.obj").read_bytes())
+    monkeypatch.setattr(bench, "DATA", tmp_path)
+    meshed = bench.default_survey(1e-2)
+    s = meccano.read_surface(DATA / "spot.obj")
+    direct = meccano.mesh(s.vertices, s.faces, max_error_rel=1e-2)
+    assert meshed["spot"]["tets"] == direct.report["tets"]
+    assert meshed["spot"]["hausdorff_bound_rel"] <= 1e-2
+    bench.print_default_lines(meshed, 1e-2)
+    lines = capsys.readouterr().out.splitlines()
+    assert "survey_max_error_rel=0.01" in lines and "survey_surfaces=spot" in lines
+    assert not any(line.startswith("default_") for line in lines)
