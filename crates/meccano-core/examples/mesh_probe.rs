@@ -47,7 +47,7 @@ fn main() {
     for d in map.distortion() {
         println!("labelling {} patch {:?}: area {:.3} conformal q50 {:.2} mean {:.2} q99 {:.1}; area ratio min {:.1e} q01 {:.1e} q50 {:.2}", map.stats.labelling, d.face, d.area_fraction, d.conformal.q50, d.conformal.mean, d.conformal.q99, d.area_ratio.min, d.area_ratio.q01, d.area_ratio.q50);
     }
-    println!("param {:.2}s; distortions of the valid orientations {:?}", t.elapsed().as_secs_f64(), map.stats.valid_distortions);
+    println!("param {:.2}s", t.elapsed().as_secs_f64());
     for n in [16, 32, 64, 128] {
         let (folded, at_edges) = meccano_core::param::distortion::folded_on_grid(&map, &s.v, &s.f, n).unwrap();
         println!("grid n={n}: {folded} mapped triangles folded against the surface ({at_edges} touch a cube edge)");

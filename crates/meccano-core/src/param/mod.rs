@@ -112,9 +112,6 @@ pub struct ParamStats {
     pub orientations_solved: usize,
     pub orientations_valid: usize,
     pub mean_conformal_distortion: f64,
-    /// The mean conformal distortion of every valid orientation's map, least first (the
-    /// mesher's later attempts take them in this order).
-    pub valid_distortions: Vec<f64>,
     /// Patches that needed the uniform-weight fallback to be one-to-one.
     pub uniform_fallback: Vec<Face>,
     /// Time spent computing spherical (or radial) images, over all labellings tried.
@@ -216,7 +213,6 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // Stable sort: equal scores keep the patch-balance order.
     solved_maps.sort_by(|a, b| a.0.total_cmp(&b.0));
     stats.orientations_valid = solved_maps.len();
-    stats.valid_distortions = solved_maps.iter().map(|m| m.0).collect();
     if opts.orientation_rank >= solved_maps.len() {
         return Err(MeccanoError::InvalidInput(format!("orientation rank {} asked, but only {} cube orientations gave a valid map", opts.orientation_rank, solved_maps.len())));
     }
