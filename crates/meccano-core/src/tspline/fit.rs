@@ -23,6 +23,31 @@ use faer::{Conj, Mat, Par};
 /// A sparse matrix by rows: (column, value) pairs.
 pub type Rows = Vec<Vec<(u32, f64)>>;
 
+/// Node errors S(u_n) - x_n from the nodes' collocation rows (#nodes by 3).
+pub fn node_residuals(rows: &Rows, control: &[Point3], at: &[Point3]) -> Vec<Point3> {
+    use rayon::prelude::*;
+    rows.par_iter()
+        .zip(at.par_iter())
+        .map(|(r, x)| {
+            let mut y = [0.0; 3];
+            for &(a, v) in r {
+                for d in 0..3 {
+                    y[d] += v * control[a as usize][d];
+                }
+            }
+            crate::geometry::sub(y, *x)
+        })
+        .collect()
+}
+
+/// Largest and RMS length of residuals.
+pub fn max_and_rms(res: &[Point3]) -> (f64, f64) {
+    let sq: Vec<f64> = res.iter().map(|r| crate::geometry::dot(*r, *r)).collect();
+    let max = sq.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
+    let rms = (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt();
+    (max, rms)
+}
+
 /// Solves A X = B (A square, by rows; B n by 3). Returns X and the largest residual
 /// |A X - B|_inf relative to |B|_inf.
 pub fn solve(rows: &Rows, rhs: &[Point3]) -> Result<(Vec<Point3>, f64)> {

@@ -16,7 +16,7 @@
 //! the node error).
 
 use super::bezier::{bernstein, bernstein_d, bezier_cell, BezierCell, Element};
-use super::fit::{lsmr_solve, Rows};
+use super::fit::{lsmr_solve, max_and_rms, node_residuals, Rows};
 use super::jacobian::{cell_jacobian, det_and_scaled, CellJacobian, GAUSS4};
 use super::TSpline;
 use crate::error::Result;
@@ -113,22 +113,6 @@ fn gauss_points_below(c: &BezierCell, floor: f64) -> Vec<[f64; 3]> {
     (0..64).filter(|&k| det_and_scaled(&d[k]).1 < floor).map(|k| [GAUSS4[k % 4], GAUSS4[(k / 4) % 4], GAUSS4[k / 16]]).collect()
 }
 
-/// Node errors S(u_n) - x_n from the nodes' collocation rows.
-fn residuals(rows: &Rows, control: &[Point3], at: &[Point3]) -> Vec<Point3> {
-    rows.par_iter()
-        .zip(at.par_iter())
-        .map(|(r, x)| {
-            let mut y = [-x[0], -x[1], -x[2]];
-            for &(a, v) in r {
-                for d in 0..3 {
-                    y[d] += v * control[a as usize][d];
-                }
-            }
-            y
-        })
-        .collect()
-}
-
 struct State {
     control: Vec<Point3>,
     cells: Vec<BezierCell>,
@@ -137,9 +121,7 @@ struct State {
 
 /// Max and RMS of the node errors, relative to the diagonal.
 fn fit_errors(res: &[Point3], diagonal: f64) -> (f64, f64) {
-    let sq: Vec<f64> = res.iter().map(|r| dot(*r, *r)).collect();
-    let max = sq.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
-    let rms = (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt();
+    let (max, rms) = max_and_rms(res);
     (max / diagonal, rms / diagonal)
 }
 
@@ -191,7 +173,7 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
     }
     let mut report = QualityReport { below_before: count_below(jac), ..Default::default() };
     let start = ts.control.clone();
-    let mut res = residuals(node_rows, &ts.control, nodes_x);
+    let mut res = node_residuals(node_rows, &ts.control, nodes_x);
     // The best state within the tolerance: (elements below the bound, RMS error, state).
     let rank = |j: &[CellJacobian], res: &[Point3]| (count_below(j), fit_errors(res, diagonal).1);
     let mut best: Option<((usize, f64), State, f64)> =
@@ -313,7 +295,7 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
             for (e, _, j) in &updated {
                 tjac[*e as usize] = *j;
             }
-            let tres = residuals(node_rows, &trial, nodes_x);
+            let tres = node_residuals(node_rows, &trial, nodes_x);
             if objective(&tres, &tjac, q, diagonal, mu) < f0 {
                 ts.control = trial;
                 for (e, c, _) in updated {

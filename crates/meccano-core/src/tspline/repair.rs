@@ -19,7 +19,7 @@ use super::tmesh::{Side, TMesh, GRID, MAX_LEVEL};
 use super::volume_map::VolumeMap;
 use super::{phi_at_interpolation_points, MeccanoVolume, TSpline};
 use crate::error::Result;
-use crate::geometry::{bbox_diagonal, dot, sub, Point3};
+use crate::geometry::{bbox_diagonal, sub, Point3};
 use rayon::prelude::*;
 use std::collections::HashSet;
 use std::time::Instant;
@@ -265,27 +265,6 @@ fn recompute(elements: &[Element], control: &[Point3], touched: &[u32]) -> Vec<(
         .collect()
 }
 
-/// Largest and RMS node error |S(u_n) - x_n| from the nodes' collocation rows.
-fn row_errors(rows: &super::fit::Rows, control: &[Point3], at: &[Point3]) -> (f64, f64) {
-    let e: Vec<f64> = rows
-        .par_iter()
-        .zip(at.par_iter())
-        .map(|(r, x)| {
-            let mut y = [0.0; 3];
-            for &(a, v) in r {
-                for d in 0..3 {
-                    y[d] += v * control[a as usize][d];
-                }
-            }
-            let d = sub(y, *x);
-            dot(d, d)
-        })
-        .collect();
-    let max = e.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
-    let rms = (e.iter().sum::<f64>() / e.len().max(1) as f64).sqrt();
-    (max, rms)
-}
-
 /// Row weights of the faired fit's two data sets, the mesh nodes and the interpolation points:
 /// 1 / sqrt(rows in the set), so that each set enters as its mean squared error and the
 /// objective does not depend on the mesh's size. (Weighing each row by its share of the
@@ -319,7 +298,7 @@ fn faired_fit(ts: &mut TSpline, vol: &MeccanoVolume, target: &[Point3], opts: &O
     let (tmax, trms) = (opts.fit_tolerance.0 * diagonal, opts.fit_tolerance.1 * diagonal);
     let try_fit = |ts: &mut TSpline, l: f64, from: &[Point3]| -> Result<(bool, Vec<Point3>)> {
         ts.fit_faired(&data, l, from, &[], FAIRED_TOL)?;
-        let (m, r) = row_errors(&rows, &ts.control, &vol.physical);
+        let (m, r) = super::fit::max_and_rms(&super::fit::node_residuals(&rows, &ts.control, &vol.physical));
         Ok((m <= tmax && r <= trms, ts.control.clone()))
     };
     let mut good: Option<(f64, Vec<Point3>)> = None;
