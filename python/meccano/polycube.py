@@ -378,7 +378,18 @@ def build_curved_polycube(vertices, faces, betas=BETAS) -> tuple[Polycube, dict]
     Each smoothing weight in ``betas`` is tried until one gives a valid map. Returns
     (Polycube with vertex_map, report); the report's ``rotation`` is the turn R (3 by 3) applied
     to the solid (about its vertex centroid) before labelling; the map is of the turned solid.
-    Raises PolycubeBuildError listing why each weight failed."""
+    Raises PolycubeBuildError listing why each weight failed.
+
+    BLAS runs single-threaded meanwhile: its matrices here are small (the face fit's, the cuts'
+    2 by 2 solves), and a threaded OpenBLAS on a busy machine made the trefoil tube's build
+    0.30-1.32 s of CPU (0.77-3.36 s wall) against 0.18 s (0.46 s) single-threaded, measured."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _build_curved(vertices, faces, betas)
+
+
+def _build_curved(vertices, faces, betas) -> tuple[Polycube, dict]:
     import time
 
     from . import polycube_fit as fit

@@ -17,6 +17,7 @@ polycube from being built on it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -96,9 +97,18 @@ def adjacency(v, f) -> Adjacency:
 
 def _pair_cost(la, lb, w, opposite):
     """Smoothness cost of labels la, lb across edges of weight w."""
-    diff = la != lb
-    opp = (la // 2 == lb // 2) & diff
-    return w * np.where(opp, opposite, np.where(diff, 1.0, 0.0))
+    return w * _potts(float(opposite))[la * 6 + lb]
+
+
+@lru_cache(maxsize=8)
+def _potts(opposite):
+    """The label-pair factor, flat (36, index la * 6 + lb): 0 for one label, 1 for labels on
+    different axes, `opposite` for opposite labels."""
+    axis = np.arange(6) // 2
+    table = np.where(axis[:, None] == axis[None, :], opposite, 1.0)
+    table[np.arange(6), np.arange(6)] = 0.0
+    table.flags.writeable = False
+    return table.ravel()
 
 
 def energy(labels, data, adj, w, opposite):
@@ -319,7 +329,10 @@ def analyse(labels, f, adj: Adjacency, nv: int) -> Layout:
     # per vertex: border edges incident and distinct charts
     bv = adj.edges[border].ravel()
     nborder = np.bincount(bv, minlength=nv)
-    vc = np.unique(np.stack([f.ravel(), np.repeat(chart, 3)], axis=1), axis=0)
+    # the distinct (vertex, chart) pairs, sorted by vertex then chart (one integer key each:
+    # np.unique along axis 0 sorts rows as records, several times slower)
+    key = np.unique(f.ravel().astype(np.int64) * k + np.repeat(chart, 3))
+    vc = np.stack([key // k, key % k], axis=1)
     ncharts = np.bincount(vc[:, 0], minlength=nv)
     ok = ((nborder == 0) & (ncharts == 1)) | ((nborder == 2) & (ncharts == 2)) | ((nborder == 3) & (ncharts == 3))
     if not ok.all():
@@ -346,6 +359,7 @@ def analyse(labels, f, adj: Adjacency, nv: int) -> Layout:
     loops = [[] for _ in range(k)]
     arcs = []
     cnt_f = np.bincount(chart, minlength=k)
+    nv_of = np.bincount(vc[:, 1], minlength=k)  # vertices per chart
     for c in range(k):
         seen = set()
         for s in nxt[c]:
@@ -372,9 +386,8 @@ def analyse(labels, f, adj: Adjacency, nv: int) -> Layout:
                     raise LayoutError(f"chart {c}: a border between two corners runs along {len(others)} charts")
                 arcs.append((c, others.pop(), verts))
         # genus of the chart: chi = V - E + F = 2 - 2g - loops
-        tris = f[chart == c]
-        nv_c = len(np.unique(tris))
-        ne_c = (3 * len(tris) + sum(len(cy) for cy, _ in loops[c])) // 2
+        nv_c = nv_of[c]
+        ne_c = (3 * cnt_f[c] + sum(len(cy) for cy, _ in loops[c])) // 2
         chi = nv_c - ne_c + cnt_f[c]
         if chi != 2 - len(loops[c]):
             raise LayoutError(f"chart {c} is not a disk with holes (Euler characteristic {chi}, {len(loops[c])} borders): a handle is left uncut")
