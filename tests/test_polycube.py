@@ -296,3 +296,28 @@ def test_face_positions_give_the_polycube_edges_the_arcs_lengths():
             out.append(abs(edge - fit._cumulative_length(v, verts)[-1]))
         return np.mean(out)
     assert misfit(fit.ARC_WEIGHT) < 0.5 * misfit(0.0)
+
+
+def test_the_labelling_smoothness_cost_is_the_potts_metric_with_opposites_weighted():
+    """The graph cut's pair cost: nothing between equal labels, the edge weight between labels
+    on different axes, K times it between opposite labels (+x and -x), for every label pair;
+    and a chart layout's corners and charts read off the labelling (torus: 10 charts, 16
+    corners, each on three charts of three axes)."""
+    from meccano import polycube_label as lab
+    from meccano.polycube import own_frame
+
+    la, lb = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
+    la, lb = la.ravel(), lb.ravel()
+    w = np.linspace(0.5, 2.0, len(la))
+    for k in (2.0, 1e4):
+        expect = np.where(la == lb, 0.0, np.where(la // 2 == lb // 2, k * w, w))
+        assert np.array_equal(lab._pair_cost(la, lb, w, k), expect)
+    v, f, _ = toroid_torus(6)
+    v = own_frame(v)
+    adj = lab.adjacency(v, f)
+    labels, _ = lab.label(v, f, 1.0, adj)
+    lay = lab.analyse(labels, f, adj, len(v))
+    assert len(lay.chart_label) == 10 and len(lay.corners) == 16
+    for x, cs in lay.corners.items():
+        assert sorted(lay.chart_label[list(cs)] // 2) == [0, 1, 2]
+        assert set(lay.chart[(f == x).any(axis=1)].tolist()) == set(cs)
