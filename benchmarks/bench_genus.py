@@ -16,7 +16,9 @@ it in size.
 Last lines, over the automatic runs: genus_meshed (valid meshes: 0 inverted by exact predicates),
 genus_total, genus_min_q1, genus_mean_q1 (the worst over the meshed solids),
 genus_hausdorff_rel_max, genus_time_ratio (slowest genus > 0 solid's seconds per tetrahedron over
-the genus-0 reference's). The same figures with the given polycubes come just before, as
+the genus-0 reference's). Each run prints its stage seconds and SUS sweeps; the slowest solid is
+meshed once more with its automatic polycube built apart, which gives the time ratio without the
+build. The same figures with the given polycubes come just before, as
 given_*. Targets (printed, not asserted): genus_meshed = genus_total, min q1 >= 0.2, mean q1 >= 0.7,
 Hausdorff <= 1 % of the diagonal, time ratio <= 3.
 
@@ -77,23 +79,28 @@ def run(name, genus, v, f, pc):
           f"q1 min {row['min_q1']:.3f} mean {row['mean_q1']:.3f}, hausdorff {100 * row['h']:.3f}% of the diagonal, "
           f"{s:.2f} s; polycube {p['cubes']} cubes, {p['charts']} charts, {p['corners']} corners, map distortion "
           f"mean {p['mean_conformal_distortion']:.2f} max {p['max_conformal_distortion']:.3g}")
+    t = res.report["times"]
+    print("            s: " + ", ".join(f"{k} {t[k]:.2f}" for k in ("intake", "polycube", "refine", "sus", "report") if k in t)
+          + f"; SUS sweeps {res.stats['sus_sweeps']}, inverted after mapping {res.stats['inverted_after_mapping']}")
     return row, ""
+
+
+def ratio(r, refs):
+    """Seconds per tetrahedron over the genus-0 reference run closest in size."""
+    tets, per_tet = min(refs, key=lambda x: abs(np.log(x[0] / r["tets"])))
+    return r["per_tet"] / per_tet
 
 
 def keys(prefix, rows, total, refs):
     """The key lines; the time ratio against the genus-0 reference run closest in size."""
     ok = [r for r in rows if r["inverted"] == 0]
     nan = float("nan")
-
-    def ratio(r):
-        tets, per_tet = min(refs, key=lambda x: abs(np.log(x[0] / r["tets"])))
-        return r["per_tet"] / per_tet
     print(f"{prefix}_meshed={len(ok)}")
     print(f"{prefix}_total={total}")
     print(f"{prefix}_min_q1={min((r['min_q1'] for r in ok), default=nan):.3f}")
     print(f"{prefix}_mean_q1={min((r['mean_q1'] for r in ok), default=nan):.3f}")
     print(f"{prefix}_hausdorff_rel_max={max((r['h'] for r in ok), default=nan):.5f}")
-    print(f"{prefix}_time_ratio={max((ratio(r) for r in ok), default=nan):.2f}")
+    print(f"{prefix}_time_ratio={max((ratio(r, refs) for r in ok), default=nan):.2f}")
 
 
 def main():
@@ -101,8 +108,10 @@ def main():
     ap.add_argument("--n", type=int, default=6, help="grid squares per unit square of the made solids")
     args = ap.parse_args()
     auto, given, total, total_given = [], [], 0, 0
+    surfaces = {}
     for name, genus, v, f, pc, why in solids(args.n):
         total += 1
+        surfaces[name] = (v, f)
         print(f"{name} (genus {genus}):")
         row, err = run(name, genus, v, f, None)
         if row is None:
@@ -125,6 +134,17 @@ def main():
         refs.append((len(ref.tets), ref_s / len(ref.tets)))
         print(f"block (genus 0, cube map, min level {level}, eps_rel {eps_rel:g}): {len(ref.tets)} tets, q1 min {ref.quality[:, 0].min():.3f} "
               f"mean {ref.quality[:, 0].mean():.3f}, {ref_s:.2f} s")
+    ok = [r for r in auto if r["inverted"] == 0]
+    if ok:  # the slowest solid again, its polycube built apart: what the mesher costs without the build
+        slow = max(ok, key=lambda r: ratio(r, refs))
+        v, f = surfaces[slow["name"]]
+        t0 = time.perf_counter()
+        pc, _ = meccano.polycube.build_polycube(v, f)
+        build_s = time.perf_counter() - t0
+        row, _ = run(slow["name"], slow["genus"], v, f, pc)
+        if row is not None:
+            print(f"{slow['name']} with its automatic polycube given (built apart in {build_s:.2f} s): "
+                  f"time ratio without the build {ratio(row, refs):.2f}")
     print("targets: genus_meshed = genus_total, min q1 >= 0.2, mean q1 >= 0.7, hausdorff <= 1%, time ratio <= 3 "
           "(shared machine: times are noisy)")
     keys("given", given, total_given, refs)

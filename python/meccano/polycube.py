@@ -408,7 +408,12 @@ def _build_curved(vertices, faces, betas) -> tuple[Polycube, dict]:
             adj = lab.adjacency(va, f)
             _, area = lab.normals_areas(va, f)
         try:
-            labels, _ = lab.label(va, f, beta, adj)
+            # One sweep of the cut first: a weight whose one-sweep labelling, repaired, has no
+            # valid layout is given up (the rocker arm's beta 1 and 3: 12 max-flows of its 42).
+            # Otherwise the cut goes on from there to convergence, as if run in one go.
+            probe, cut = lab.label(va, f, beta, adj, sweeps=1)
+            lab.analyse(probe, f, adj, len(v))
+            labels, _ = lab.label(va, f, beta, adj, start=cut)
             lay = lab.analyse(labels, f, adj, len(v))
             pos, delta = fit.face_positions(lay, va, f, area)
             plane, size = fit.grid(lay, pos, delta)

@@ -277,15 +277,16 @@ def part_opposites(labels, data, adj, w, sweeps=6):
     return graph_cut(labels, data, adj, w, 1e4, sweeps)
 
 
-def label(v, f, beta: float, adj: Adjacency | None = None, start=None):
+def label(v, f, beta: float, adj: Adjacency | None = None, start=None, sweeps: int = 6):
     """Graph-cut labelling with smoothness weight beta, repaired. The cut starts from `start`
-    (default: each triangle's nearest direction). Returns (repaired labels #F (0..5), the cut's)."""
+    (default: each triangle's nearest direction) and runs at most `sweeps` sweeps. Returns
+    (repaired labels #F (0..5), the cut's)."""
     adj = adjacency(v, f) if adj is None else adj
     n, area = normals_areas(v, f)
     data = (area / area.mean())[:, None] * (1 - n @ DIRS.T)
     w = beta * adj.length / adj.length.mean()
     labels = np.argmax(n @ DIRS.T, axis=1) if start is None else start
-    labels = cut = graph_cut(labels, data, adj, w, 2.0)
+    labels = cut = graph_cut(labels, data, adj, w, 2.0, sweeps)
     labels = merge_small(labels, adj, area)
     labels = part_opposites(labels, data, adj, w)
     labels = merge_small(labels, adj, area)
