@@ -18,7 +18,8 @@ genus_total, genus_min_q1, genus_mean_q1 (the worst over the meshed solids),
 genus_hausdorff_rel_max, genus_time_ratio (slowest genus > 0 solid's seconds per tetrahedron over
 the genus-0 reference's). Each run prints its stage seconds and SUS sweeps; the slowest solid is
 meshed once more with its automatic polycube built apart, which gives the time ratio without the
-build. The same figures with the given polycubes come just before, as
+build. A small torus's polycube is built first, untimed, so that no solid's time carries the
+process's one-off imports. The same figures with the given polycubes come just before, as
 given_*. Targets (printed, not asserted): genus_meshed = genus_total, min q1 >= 0.2, mean q1 >= 0.7,
 Hausdorff <= 1 % of the diagonal, time ratio <= 3.
 
@@ -107,6 +108,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=6, help="grid squares per unit square of the made solids")
     args = ap.parse_args()
+    # Untimed warm-up: the first polycube build of a process imports OR-Tools, SciPy's optimisers
+    # and solvers (about 0.6 s, which the first solid's time would carry; the genus-0
+    # references run last, warm).
+    v, f, _ = toroid_torus(2)
+    meccano.polycube.build_polycube(v, f)
     auto, given, total, total_given = [], [], 0, 0
     surfaces = {}
     for name, genus, v, f, pc, why in solids(args.n):
