@@ -410,7 +410,9 @@ def _build_curved(vertices, faces, betas) -> tuple[Polycube, dict]:
         try:
             # One sweep of the cut first: a weight whose one-sweep labelling, repaired, has no
             # valid layout is given up (the rocker arm's beta 1 and 3: 12 max-flows of its 42).
-            # Otherwise the cut goes on from there to convergence, as if run in one go.
+            # Otherwise the cut goes on from there to convergence: the labels of one
+            # uninterrupted cut, except that a first sweep gaining under 0.1 % (which would end
+            # that cut) is followed by one more (the double torus's: the same labels).
             probe, cut = lab.label(va, f, beta, adj, sweeps=1)
             lab.analyse(probe, f, adj, len(v))
             labels, _ = lab.label(va, f, beta, adj, start=cut)
