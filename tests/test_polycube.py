@@ -321,3 +321,34 @@ def test_the_labelling_smoothness_cost_is_the_potts_metric_with_opposites_weight
     for x, cs in lay.corners.items():
         assert sorted(lay.chart_label[list(cs)] // 2) == [0, 1, 2]
         assert set(lay.chart[(f == x).any(axis=1)].tolist()) == set(cs)
+
+
+def test_a_cut_probed_with_one_sweep_and_continued_gives_the_uninterrupted_cuts_labels():
+    """The build's probe (one sweep, then the cut continued from its labels) ends at the labels
+    one uninterrupted cut gives: on the torus and the varying torus at beta 1 and 3 (the varying
+    torus's beta 1 layout is invalid, its beta 3 the one built) and on the rocker arm at beta 8,
+    turned as the build turns it, whose cut takes three sweeps (a continuation cut short after
+    one sweep fails here); so giving up a weight on its probe is the only change the probe
+    makes."""
+    from pathlib import Path
+
+    from meccano import polycube_label as lab
+    from meccano.polycube import own_frame
+
+    rocker = meccano.surface.read_surface_arrays(Path(__file__).parent.parent / "data" / "surfaces" / "rocker-arm.obj")
+    solids = [(toroid_torus(6), (1.0, 3.0)), (toroid_torus(6, small=lambda u: 0.8 * (1.0 + 0.5 * np.cos(u))), (1.0, 3.0)),
+              (rocker, (8.0,))]
+    probe_differs = False  # the continuation has work to do somewhere
+    for (v, f, _), betas in solids:
+        v = own_frame(v)
+        rot, _, _ = lab.align_rotation(v, f)  # as the build turns it (the rocker arm's is not the identity)
+        v = (v - v.mean(axis=0)) @ rot.T
+        adj = lab.adjacency(v, f)
+        for beta in betas:
+            whole, whole_cut = lab.label(v, f, beta, adj)
+            _, probe_cut = lab.label(v, f, beta, adj, sweeps=1)
+            probe_differs |= not np.array_equal(probe_cut, whole_cut)
+            continued, continued_cut = lab.label(v, f, beta, adj, start=probe_cut)
+            assert np.array_equal(continued_cut, whole_cut)
+            assert np.array_equal(continued, whole)
+    assert probe_differs
