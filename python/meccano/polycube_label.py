@@ -95,25 +95,30 @@ def adjacency(v, f) -> Adjacency:
     return Adjacency(pairs, edges, np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1))
 
 
-def _pair_cost(la, lb, w, opposite):
+#: The axis of each of the six direction labels.
+AXES = (0, 0, 1, 1, 2, 2)
+
+
+def _pair_cost(la, lb, w, opposite, axes=AXES):
     """Smoothness cost of labels la, lb across edges of weight w."""
-    return w * _potts(float(opposite))[la * 6 + lb]
+    return w * _potts(float(opposite), tuple(axes))[la * len(axes) + lb]
 
 
-@lru_cache(maxsize=8)
-def _potts(opposite):
-    """The label-pair factor, flat (36, index la * 6 + lb): 0 for one label, 1 for labels on
-    different axes, `opposite` for opposite labels."""
-    axis = np.arange(6) // 2
+@lru_cache(maxsize=16)
+def _potts(opposite, axes=AXES):
+    """The label-pair factor, flat (L * L, index la * L + lb): 0 for one label, 1 for labels on
+    different axes, `opposite` for two labels on one axis (opposite directions, or one
+    direction at two depths)."""
+    axis = np.asarray(axes)
     table = np.where(axis[:, None] == axis[None, :], opposite, 1.0)
-    table[np.arange(6), np.arange(6)] = 0.0
+    np.fill_diagonal(table, 0.0)
     table.flags.writeable = False
     return table.ravel()
 
 
-def energy(labels, data, adj, w, opposite):
+def energy(labels, data, adj, w, opposite, axes=AXES):
     return data[np.arange(len(labels)), labels].sum() + _pair_cost(labels[adj.pairs[:, 0]], labels[adj.pairs[:, 1]],
-                                                                    w, opposite).sum()
+                                                                    w, opposite, axes).sum()
 
 
 def _source_side(tails, heads, caps, s, t):
@@ -130,16 +135,16 @@ def _source_side(tails, heads, caps, s, t):
     return np.asarray(g.get_source_side_min_cut(), dtype=np.int64)
 
 
-def _expand(labels, alpha, data, adj, w, opposite, scale):
+def _expand(labels, alpha, data, adj, w, opposite, scale, axes=AXES):
     """One alpha-expansion move by an s-t min cut (node in the source set keeps its label)."""
     nt = len(labels)
     s, t = nt, nt + 1
     i, j = adj.pairs[:, 0], adj.pairs[:, 1]
     li, lj = labels[i], labels[j]
     al = np.full_like(li, alpha)
-    e00 = _pair_cost(li, lj, w, opposite)
-    e01 = _pair_cost(li, al, w, opposite)
-    e10 = _pair_cost(al, lj, w, opposite)
+    e00 = _pair_cost(li, lj, w, opposite, axes)
+    e01 = _pair_cost(li, al, w, opposite, axes)
+    e10 = _pair_cost(al, lj, w, opposite, axes)
     # E(xi, xj) = e00 + (e10 - e00) xi + (0 - e10) xj + (e01 + e10 - e00) (1 - xi) xj
     unary1 = data[:, alpha].copy()
     unary0 = data[np.arange(nt), labels].copy()
@@ -164,15 +169,16 @@ def _expand(labels, alpha, data, adj, w, opposite, scale):
     return new
 
 
-def graph_cut(labels, data, adj, w, opposite, sweeps: int = 6):
-    """Alpha-expansion from `labels`: sweeps over the six labels until no move lowers the energy."""
+def graph_cut(labels, data, adj, w, opposite, sweeps: int = 6, axes=AXES):
+    """Alpha-expansion from `labels` over the labels of `axes` (one axis per label, the columns
+    of data): sweeps over the labels until no sweep lowers the energy by 0.1 %."""
     scale = 1000.0 / max(np.median(w), 1e-12)
-    e = energy(labels, data, adj, w, opposite)
+    e = energy(labels, data, adj, w, opposite, axes)
     for _ in range(sweeps):
         e_sweep = e
-        for alpha in range(6):
-            new = _expand(labels, alpha, data, adj, w, opposite, scale)
-            en = energy(new, data, adj, w, opposite)
+        for alpha in range(len(axes)):
+            new = _expand(labels, alpha, data, adj, w, opposite, scale, axes)
+            en = energy(new, data, adj, w, opposite, axes)
             if en < e - 1e-9 * abs(e):
                 labels, e = new, en
         if e > e_sweep - 1e-3 * abs(e_sweep):  # a sweep that gains under 0.1 % ends the search
@@ -277,21 +283,42 @@ def part_opposites(labels, data, adj, w, sweeps=6):
     return graph_cut(labels, data, adj, w, 1e4, sweeps)
 
 
-def label(v, f, beta: float, adj: Adjacency | None = None, start=None, sweeps: int = 6):
+def direction_data(n, area):
+    """The six directions' data term, #F by 6: (A_t / mean A) (1 - n_t . d)."""
+    return (area / area.mean())[:, None] * (1 - n @ DIRS.T)
+
+
+def repair(labels, f, adj, area, data, w, hard_sweeps: int = 6):
+    """Direction labels (0..5) repaired: small charts merged, opposite labels parted by the hard
+    cut (at most `hard_sweeps` sweeps), small charts merged again, ears moved to the neighbour
+    chart."""
+    labels = merge_small(labels, adj, area)
+    labels = part_opposites(labels, data, adj, w, hard_sweeps)
+    labels = merge_small(labels, adj, area)
+    return flip_ears(labels, f, adj)
+
+
+def label(v, f, beta: float, adj: Adjacency | None = None, start=None, sweeps: int = 6, terms=None,
+          hard_sweeps: int = 6):
     """Graph-cut labelling with smoothness weight beta, repaired. The cut starts from `start`
-    (default: each triangle's nearest direction) and runs at most `sweeps` sweeps. Returns
-    (repaired labels #F (0..5), the cut's)."""
+    (default: each triangle's nearest label) and runs at most `sweeps` sweeps. `terms` = (data
+    #F by L, direction of each label) cuts over other labels than the six directions (depth
+    levels, ``polycube_levels``); their directions are what is repaired, the hard cut with at
+    most `hard_sweeps` sweeps. Returns (repaired direction labels #F (0..5), the cut's labels)."""
     adj = adjacency(v, f) if adj is None else adj
     n, area = normals_areas(v, f)
-    data = (area / area.mean())[:, None] * (1 - n @ DIRS.T)
+    data = direction_data(n, area)
     w = beta * adj.length / adj.length.mean()
-    labels = np.argmax(n @ DIRS.T, axis=1) if start is None else start
-    labels = cut = graph_cut(labels, data, adj, w, 2.0, sweeps)
-    labels = merge_small(labels, adj, area)
-    labels = part_opposites(labels, data, adj, w)
-    labels = merge_small(labels, adj, area)
-    labels = flip_ears(labels, f, adj)
-    return labels, cut
+    if terms is None:
+        labels = np.argmax(n @ DIRS.T, axis=1) if start is None else start
+        cut = graph_cut(labels, data, adj, w, 2.0, sweeps)
+        directions = cut
+    else:
+        cut_data, dirs = terms
+        labels = np.argmin(cut_data, axis=1) if start is None else start
+        cut = graph_cut(labels, cut_data, adj, w, 2.0, sweeps, tuple(int(d) // 2 for d in dirs))
+        directions = np.asarray(dirs)[cut]
+    return repair(directions, f, adj, area, data, w, hard_sweeps), cut
 
 
 class LayoutError(Exception):
