@@ -23,7 +23,10 @@ process's one-off imports. The same figures with the given polycubes come just b
 given_*. Targets (printed, not asserted): genus_meshed = genus_total, min q1 >= 0.2, mean q1 >= 0.7,
 Hausdorff <= 1 % of the diagonal, time ratio <= 3.
 
-Usage: python benchmarks/bench_genus.py [--n N]   (N: grid squares per unit square, default 6)
+Usage: python benchmarks/bench_genus.py [--n N] [--choose first|least_distorted]
+(N: grid squares per unit square, default 6; --choose: how the automatic polycube is chosen among
+the labellings, default as meccano.mesh: first; the automatic rows then build it with that choice
+inside their timed run)
 """
 from __future__ import annotations
 
@@ -63,10 +66,13 @@ def solids(n):
     yield "rocker-arm", 1, rv, rf, None, ""
 
 
-def run(name, genus, v, f, pc):
-    """Meshes one solid (pc None: automatic polycube); a result row, or the reason it failed."""
+def run(name, genus, v, f, pc, choose="first"):
+    """Meshes one solid (pc None: automatic polycube, built with `choose`); a result row, or the
+    reason it failed."""
     t0 = time.perf_counter()
     try:
+        if pc is None and choose != "first":  # what meccano.mesh does for genus > 0, with the choice
+            pc, _ = meccano.polycube.build_polycube(v, f, choose=choose)
         res = meccano.mesh(v, f, polycube=pc)
     except meccano.MeccanoError as e:
         return None, str(e).splitlines()[0][:160]
@@ -107,6 +113,8 @@ def keys(prefix, rows, total, refs):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=6, help="grid squares per unit square of the made solids")
+    ap.add_argument("--choose", choices=("first", "least_distorted"), default="first",
+                    help="how the automatic polycube is chosen among the labellings (build_curved_polycube)")
     args = ap.parse_args()
     # Untimed warm-up: the first polycube build of a process imports OR-Tools, SciPy's optimisers
     # and solvers (about 0.6 s, which the first solid's time would carry; the genus-0
@@ -119,7 +127,7 @@ def main():
         total += 1
         surfaces[name] = (v, f)
         print(f"{name} (genus {genus}):")
-        row, err = run(name, genus, v, f, None)
+        row, err = run(name, genus, v, f, None, args.choose)
         if row is None:
             print(f"  automatic NOT MESHED: {err}")
         else:
@@ -145,7 +153,7 @@ def main():
         slow = max(ok, key=lambda r: ratio(r, refs))
         v, f = surfaces[slow["name"]]
         t0 = time.perf_counter()
-        pc, _ = meccano.polycube.build_polycube(v, f)
+        pc, _ = meccano.polycube.build_polycube(v, f, choose=args.choose)
         build_s = time.perf_counter() - t0
         row, _ = run(slow["name"], slow["genus"], v, f, pc)
         if row is not None:

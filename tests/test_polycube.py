@@ -352,3 +352,61 @@ def test_a_cut_probed_with_one_sweep_and_continued_gives_the_uninterrupted_cuts_
             assert np.array_equal(continued_cut, whole_cut)
             assert np.array_equal(continued, whole)
     assert probe_differs
+
+
+def _hub_and_arm(n=3):
+    """A made solid like a rocker arm: a thick ring (3 by 4 by 4 cubes, a 2 by 2 bore through x)
+    with a thin arm (1 cube thick in x) out of its side, smoothed: its x faces lie at two depths."""
+    hub = [[x, y, z] for x in range(3) for y in range(4) for z in range(4) if not (y in (1, 2) and z in (1, 2))]
+    arm = [[1, y, z] for y in range(4, 8) for z in range(1, 3)]
+    return smoothed_polycube(np.array(hub + arm), n=n, iterations=40, scale=1.0)
+
+
+def test_depth_levels_are_the_two_depths_of_a_direction_and_scale_free():
+    from meccano import polycube_label as lab
+    from meccano.polycube_levels import depth_levels
+
+    v, f, _ = _hub_and_arm()
+    n, area = lab.normals_areas(v, f)
+    levels = depth_levels(v, f, n, area)
+    # +x: the arm's face at x = 2 and the hub's at x = 3; -x: depth -x, the hub's -0 and the arm's -1
+    assert np.allclose(levels[0], (2.0, 3.0), atol=0.1), levels[0]
+    assert np.allclose(levels[1], (-1.0, 0.0), atol=0.1), levels[1]
+    # moved and scaled: the same split, the depths moved and scaled with it
+    moved = depth_levels(v * 7.0 + 3.0, f, n, area * 49.0)
+    for d in range(6):
+        assert (levels[d] is None) == (moved[d] is None)
+        if levels[d] is not None:
+            assert np.allclose(np.array(moved[d]), 7.0 * np.array(levels[d]) + 3.0 * lab.DIRS[d].sum(), atol=1e-9)
+    # a box's faces each lie at one depth: no levels
+    vb, fb, _ = smoothed_polycube(np.array([[x, y, z] for x in range(2) for y in range(2) for z in range(2)]), n=3)
+    nb, ab = lab.normals_areas(vb, fb)
+    assert depth_levels(vb, fb, nb, ab) == [None] * 6
+
+
+def test_the_least_distorted_choice_keeps_the_candidate_of_least_map_distortion():
+    """On the made hub and arm: every candidate named in the report is valid, the one kept has the
+    least mean distortion of them and is the map that candidate gives built alone, the first
+    plain candidate is what the default keeps, and the kept layout meshes valid."""
+    from meccano.polycube import build_curved_polycube
+
+    v, f, _ = _hub_and_arm()
+    first, rep_first = build_curved_polycube(v, f)
+    pc, rep = build_curved_polycube(v, f, choose="least_distorted")
+    cands = rep["candidates"]
+    assert len(cands) > 1 and any(w is not None for _, w, _, _ in cands)  # depth-level candidates were built
+    assert rep["mean_conformal_distortion"] == min(s for _, _, _, s in cands)
+    assert rep["bijective"] and rep["polycube"]["genus"] == 1
+    # the default keeps the first valid plain labelling, the first candidate
+    assert cands[0][:2] == (rep_first["beta"], None) and rep_first["mean_conformal_distortion"] == cands[0][3]
+    assert rep_first["candidates"] == cands[:1]
+    # the kept candidate, built alone, gives the same map
+    alone, rep_alone = build_curved_polycube(v, f, betas=(rep["beta"],),
+                                             depth_weights=() if rep["depth_weight"] is None else (rep["depth_weight"],),
+                                             choose="least_distorted")
+    assert np.array_equal(alone.vertex_map, pc.vertex_map) and np.array_equal(alone.cubes, pc.cubes)
+    res = meccano.mesh(v, f, polycube=pc, min_level=3)
+    _, inverted = meccano.tet_quality(res.points, res.tets)
+    assert not inverted.any() and res.report["hausdorff_rel"] < 0.01
+    with pytest.raises(ValueError, match="choose"):
+        build_curved_polycube(v, f, choose="best")

@@ -271,11 +271,12 @@ def _solid_angle_winding(points, v, f):
     return out
 
 
-def build_polycube(vertices, faces, plane_tolerance: float = 1e-9) -> tuple[Polycube, dict]:
+def build_polycube(vertices, faces, plane_tolerance: float = 1e-9, choose: str = "first") -> tuple[Polycube, dict]:
     """A polycube and a one-to-one map of the surface onto its boundary, built automatically.
 
     A solid whose every triangle is normal to an axis (plates with square holes, unions of
-    boxes) takes the exact route below; any other goes to :func:`build_curved_polycube`.
+    boxes) takes the exact route below; any other goes to :func:`build_curved_polycube`, with
+    ``choose`` (its CHOICES).
 
     The degenerate case of the axis-labelling route: each triangle is labelled by its normal's
     axis and side; the planes of the labelled triangles, per axis, are the grid of the polycube;
@@ -297,7 +298,7 @@ def build_polycube(vertices, faces, plane_tolerance: float = 1e-9) -> tuple[Poly
     axis = np.abs(n).argmax(axis=1)
     off = 1.0 - np.abs(n[np.arange(len(f)), axis])
     if (off > 1e-9).any():
-        return build_curved_polycube(v, f)
+        return build_curved_polycube(v, f, choose=choose)
     planes = []
     for k in range(3):
         coords = v[f[axis == k]][:, :, k]
@@ -367,33 +368,114 @@ def own_frame(v):
     return np.round((v - (0.5 * lo + 0.5 * hi)) / scale / FRAME_GRID) * FRAME_GRID
 
 
-def build_curved_polycube(vertices, faces, betas=BETAS) -> tuple[Polycube, dict]:
-    """A polycube and a one-to-one map for a curved solid of any genus, by the axis-labelling route
-    (``meccano.polycube_label``, ``meccano.polycube_fit``): the solid turned to the axes, its
-    triangles labelled by the six axis directions with a graph cut and repaired, the chart layout
-    read off, face positions fitted in order, the polycube built on an integer grid and checked
-    for self-overlap and genus, then the map (corners, arcs by arc length, rectangle cuts, one
-    mean value solve), proven one-to-one by the exact chart validation.
+#: Depth weights (lambda of ``polycube_levels``) the depth-level labelling is tried with: a
+#: doubling ladder, each a candidate, so that no one value is chosen for one solid.
+DEPTH_WEIGHTS = (1.0, 2.0, 4.0)
 
-    Each smoothing weight in ``betas`` is tried until one gives a valid map. Returns
-    (Polycube with vertex_map, report); the report's ``rotation`` is the turn R (3 by 3) applied
-    to the solid (about its vertex centroid) before labelling; the map is of the turned solid.
-    Raises PolycubeBuildError listing why each weight failed.
+#: How the build chooses among the labellings that give a valid map: "least_distorted" builds
+#: every candidate (plain and depth-level labels, each smoothing and depth weight) and keeps the
+#: map of least mean sigma1/sigma2; "first" keeps the first plain labelling's, in the order of
+#: the smoothing weights.
+CHOICES = ("least_distorted", "first")
+
+
+def build_curved_polycube(vertices, faces, betas=BETAS, depth_weights=DEPTH_WEIGHTS,
+                          choose: str = "first") -> tuple[Polycube, dict]:
+    """A polycube and a one-to-one map for a curved solid of any genus, by the axis-labelling route
+    (``meccano.polycube_label``, ``meccano.polycube_levels``, ``meccano.polycube_fit``): the solid
+    turned to the axes, its triangles labelled by the six axis directions with a graph cut and
+    repaired, the chart layout read off, face positions fitted in order, the polycube built on an
+    integer grid and checked for self-overlap and genus, then the map (corners, arcs by arc
+    length, rectangle cuts, one mean value solve), proven one-to-one by the exact chart validation.
+
+    The candidates are the plain labelling at each smoothing weight in ``betas`` and, when some
+    direction's flat faces lie at two depths, the depth-level labelling at each of them and each
+    depth weight in ``depth_weights``. ``choose`` (see CHOICES) says which valid one is kept:
+    the mean distortion of the map ranks the layouts as their meshes' quality does (measured on
+    the five curved benchmark solids, docs/parts/polycube.md). The other orientation (the
+    input's own, when the alignment turned the solid) is tried only when the first gives none.
+
+    Returns (Polycube with vertex_map, report); the report's ``rotation`` is the turn R (3 by 3)
+    applied to the solid (about its vertex centroid) before labelling; the map is of the turned
+    solid; ``beta``, ``depth_weight`` (None: plain labels) and ``candidates`` (the valid ones'
+    (beta, depth weight, charts, mean distortion)) say what was chosen among what. Raises
+    PolycubeBuildError listing why each candidate failed.
 
     BLAS runs single-threaded meanwhile: its matrices here are small (the face fit's, the cuts'
     2 by 2 solves), and a threaded OpenBLAS on a busy machine made the trefoil tube's build
     0.30-1.32 s of CPU (0.77-3.36 s wall) against 0.18 s (0.46 s) single-threaded, measured."""
     from threadpoolctl import threadpool_limits
 
+    if choose not in CHOICES:
+        raise ValueError(f"choose must be one of {CHOICES}, got {choose!r}")
     with threadpool_limits(limits=1, user_api="blas"):
-        return _build_curved(vertices, faces, betas)
+        return _build_curved(vertices, faces, betas, depth_weights if choose == "least_distorted" else (), choose)
 
 
-def _build_curved(vertices, faces, betas) -> tuple[Polycube, dict]:
-    import time
+#: Sweeps of the depth-level cut (twelve labels at most, so a sweep is up to twelve max-flows),
+#: and one sweep of its repair's hard cut (after the greedy parting, which already leaves no
+#: opposite labels touching). Each cut is one candidate among several, scored by its map, so it
+#: need not be run to convergence: on the rocker arm two sweeps gave the layouts of six in five
+#: of six (beta, depth weight) pairs and the same least distorted one, at 0.5-0.9 of the CPU.
+LEVEL_SWEEPS = 2
 
+
+def _labelling(va, f, adj, beta, terms, start):
+    """One candidate's repaired direction labels, or None with why not, and its cut's labels.
+
+    One sweep of the cut first: a candidate whose one-sweep labelling, repaired, has no valid
+    layout is given up (the rocker arm's plain beta 1 and 3: 12 max-flows of its 42).
+    Otherwise the cut goes on from there to convergence: the labels of one uninterrupted cut,
+    except that a first sweep gaining under 0.1 % (which would end that cut) is followed by one
+    more (the double torus's: the same labels)."""
+    from . import polycube_label as lab
+
+    if terms is not None:  # depth levels: two sweeps, no probe, one hard sweep (see LEVEL_SWEEPS)
+        labels, cut = lab.label(va, f, beta, adj, start=start, sweeps=LEVEL_SWEEPS, terms=terms, hard_sweeps=1)
+        return labels, cut, None
+    probe, cut = lab.label(va, f, beta, adj, start=start, sweeps=1, terms=terms)
+    try:
+        lab.analyse(probe, f, adj, len(va))
+    except lab.LayoutError as e:
+        return None, cut, e
+    labels, cut = lab.label(va, f, beta, adj, start=cut, terms=terms)
+    return labels, cut, None
+
+
+def _candidate_map(va, f, adj, area, labels, genus):
+    """The polycube of a labelling and its validated map; LayoutError or PolycubeError says why
+    there is none."""
     from . import polycube_fit as fit
     from . import polycube_label as lab
+
+    lay = lab.analyse(labels, f, adj, len(va))
+    pos, delta = fit.face_positions(lay, va, f, area)
+    plane, size = fit.grid(lay, pos, delta)
+    cpts = fit.corner_points(lay, plane)
+    polys = fit.face_polygons(lay, cpts)
+    cubes = fit.cubes_of(lay, plane, polys, size)
+    if len(cubes) == 0:
+        raise lab.LayoutError("the faces enclose no cube")
+    pc = Polycube(cubes)
+    summ = pc.summary()
+    if summ["genus"] != genus:
+        raise lab.LayoutError(f"the polycube has genus {summ['genus']}, the surface {genus}")
+    if summ["charts"] != len(lay.chart_label):
+        raise lab.LayoutError(f"the polycube has {summ['charts']} faces, the labelling {len(lay.chart_label)} charts")
+    try:
+        pc.vertex_map = fit.vertex_map(lay, va, f, plane, cpts, polys)
+        rep = polycube_map_report(va, f, pc)
+    except (lab.LayoutError, PolycubeError):
+        pc.vertex_map = fit.vertex_map(lay, va, f, plane, cpts, polys, keep_off=True)
+        rep = polycube_map_report(va, f, pc)
+    return pc, rep
+
+
+def _build_curved(vertices, faces, betas, depth_weights, choose) -> tuple[Polycube, dict]:
+    import time
+
+    from . import polycube_label as lab
+    from . import polycube_levels as lev
 
     t0 = time.perf_counter()
     v = own_frame(np.asarray(vertices, dtype=np.float64))
@@ -402,46 +484,53 @@ def _build_curved(vertices, faces, betas) -> tuple[Polycube, dict]:
     rot, cost, cost0 = lab.align_rotation(v, f)
     turns = [rot] if np.array_equal(rot, np.eye(3)) else [rot, np.eye(3)]  # the input's own turn second
     why = []
-    for rot, beta in ((r, b) for r in turns for b in betas):
-        if beta == betas[0]:
-            va = (v - v.mean(axis=0)) @ rot.T
-            adj = lab.adjacency(va, f)
-            _, area = lab.normals_areas(va, f)
-        try:
-            # One sweep of the cut first: a weight whose one-sweep labelling, repaired, has no
-            # valid layout is given up (the rocker arm's beta 1 and 3: 12 max-flows of its 42).
-            # Otherwise the cut goes on from there to convergence: the labels of one
-            # uninterrupted cut, except that a first sweep gaining under 0.1 % (which would end
-            # that cut) is followed by one more (the double torus's: the same labels).
-            probe, cut = lab.label(va, f, beta, adj, sweeps=1)
-            lab.analyse(probe, f, adj, len(v))
-            labels, _ = lab.label(va, f, beta, adj, start=cut)
-            lay = lab.analyse(labels, f, adj, len(v))
-            pos, delta = fit.face_positions(lay, va, f, area)
-            plane, size = fit.grid(lay, pos, delta)
-            cpts = fit.corner_points(lay, plane)
-            polys = fit.face_polygons(lay, cpts)
-            cubes = fit.cubes_of(lay, plane, polys, size)
-            if len(cubes) == 0:
-                raise lab.LayoutError("the faces enclose no cube")
-            pc = Polycube(cubes)
-            summ = pc.summary()
-            if summ["genus"] != genus:
-                raise lab.LayoutError(f"the polycube has genus {summ['genus']}, the surface {genus}")
-            if summ["charts"] != len(lay.chart_label):
-                raise lab.LayoutError(f"the polycube has {summ['charts']} faces, the labelling {len(lay.chart_label)} charts")
-            try:
-                pc.vertex_map = fit.vertex_map(lay, va, f, plane, cpts, polys)
-                rep = polycube_map_report(va, f, pc)
-            except (lab.LayoutError, PolycubeError):
-                pc.vertex_map = fit.vertex_map(lay, va, f, plane, cpts, polys, keep_off=True)
-                rep = polycube_map_report(va, f, pc)
-        except (lab.LayoutError, PolycubeError) as e:
-            why.append(f"{'input' if np.array_equal(rot, np.eye(3)) else 'turned'} orientation, beta {beta:g}: {e}")
-            continue
-        pc.rotation = rot
-        rep.update(rotation=rot.tolist(), beta=beta, alignment_cost=cost if rot is turns[0] else cost0,
-                   input_alignment_cost=cost0,
-                   build_s=time.perf_counter() - t0)
-        return pc, rep
-    raise PolycubeBuildError("no automatic polycube for this solid: " + "; ".join(why), "no_valid_labelling")
+    for rot in turns:
+        va = (v - v.mean(axis=0)) @ rot.T
+        adj = lab.adjacency(va, f)
+        n, area = lab.normals_areas(va, f)
+        levels = lev.depth_levels(va, f, n, area) if depth_weights else [None]
+        weights = [None] + (list(depth_weights) if any(x is not None for x in levels) else [])
+        seen, valid, best = set(), [], None
+        plain_valid = False
+        for beta in betas:
+            # Depth levels only from the smallest smoothing weight at which a plain labelling
+            # was valid: twice the labels make more charts, which need at least that much
+            # smoothing (the rocker arm's levels at beta 1 and 3: 8 candidates, none valid).
+            for weight in weights:
+                if weight is not None and not plain_valid:
+                    break
+                where = (f"{'input' if np.array_equal(rot, np.eye(3)) else 'turned'} orientation, beta {beta:g}"
+                         f"{'' if weight is None else f', depth weight {weight:g}'}")
+                terms = None if weight is None else lev.level_terms(va, f, n, area, levels, weight)
+                labels, cut, err = _labelling(va, f, adj, beta, terms, None)
+                if err is not None:
+                    why.append(f"{where}: {err}")
+                    continue
+                key = labels.tobytes()
+                if key in seen:  # the same layout as an earlier candidate's, so the same map
+                    continue
+                seen.add(key)
+                try:
+                    pc, rep = _candidate_map(va, f, adj, area, labels, genus)
+                except (lab.LayoutError, PolycubeError) as e:
+                    why.append(f"{where}: {e}")
+                    continue
+                sigma = rep["mean_conformal_distortion"]
+                plain_valid = True
+                valid.append((beta, weight, len(rep["charts"]), sigma))
+                if best is None or sigma < best[1]["mean_conformal_distortion"]:
+                    best = (pc, rep, beta, weight)
+                if choose == "first":
+                    break
+            if best is not None and choose == "first":
+                break
+        if best is not None:
+            break
+    else:
+        raise PolycubeBuildError("no automatic polycube for this solid: " + "; ".join(why), "no_valid_labelling")
+    pc, rep, beta, weight = best
+    pc.rotation = rot
+    rep.update(rotation=rot.tolist(), beta=beta, depth_weight=weight, candidates=valid,
+               alignment_cost=cost if rot is turns[0] else cost0, input_alignment_cost=cost0,
+               build_s=time.perf_counter() - t0)
+    return pc, rep

@@ -12,6 +12,10 @@ def add_parser(sub):
     p.add_argument("surface", help="closed surface (.obj, .stl, .ply, .off, .vtk, .vtu)")
     p.add_argument("-o", "--output", required=True, help="polycube file to write (JSON, docs/parts/polycube.md)")
     p.add_argument("--png", metavar="PICTURE", help="draw the map's charts here")
+    p.add_argument("--choose", choices=("first", "least_distorted"), default="first",
+                   help="curved solids: keep the first valid plain labelling (default), or build every "
+                        "candidate (plain and depth-level labels, each smoothing and depth weight) and keep "
+                        "the least distorted map (slower; docs/parts/polycube.md)")
     p.set_defaults(run=run)
 
 
@@ -22,7 +26,7 @@ def run(args) -> int:
     v, f, _ = read_surface_arrays(args.surface)
     t = time.perf_counter()
     try:
-        pc, rep = build_polycube(v, f)
+        pc, rep = build_polycube(v, f, choose=args.choose)
     except PolycubeError as e:
         print(f"meccano polycube: error: {e}", file=sys.stderr)
         return 2
@@ -33,6 +37,9 @@ def run(args) -> int:
     print(f"{args.surface}: polycube of {p['cubes']} cubes, genus {p['genus']}, {p['charts']} charts, {p['corners']} "
           f"corners, {p['arcs']} arcs; map one-to-one: {rep['bijective']}, sigma1/sigma2 mean "
           f"{rep['mean_conformal_distortion']:.3f} max {rep['max_conformal_distortion']:.3g} ({seconds:.2f} s)")
+    if "candidates" in rep:
+        got = "plain labels" if rep["depth_weight"] is None else f"depth-level labels, depth weight {rep['depth_weight']:g}"
+        print(f"chosen: {got}, beta {rep['beta']:g}, of {len(rep['candidates'])} valid candidate(s)")
     print(f"wrote {args.output}")
     if args.png:
         Path(args.png).parent.mkdir(parents=True, exist_ok=True)
