@@ -69,10 +69,12 @@ def solids(n):
 def run(name, genus, v, f, pc, choose="first"):
     """Meshes one solid (pc None: automatic polycube, built with `choose`); a result row, or the
     reason it failed."""
+    automatic, build_s = pc is None, None
     t0 = time.perf_counter()
     try:
-        if pc is None and choose != "first":  # what meccano.mesh does for genus > 0, with the choice
+        if automatic and choose != "first":  # what meccano.mesh does for genus > 0, with the choice
             pc, _ = meccano.polycube.build_polycube(v, f, choose=choose)
+            build_s = time.perf_counter() - t0
         res = meccano.mesh(v, f, polycube=pc)
     except meccano.MeccanoError as e:
         return None, str(e).splitlines()[0][:160]
@@ -82,11 +84,11 @@ def run(name, genus, v, f, pc, choose="first"):
     p = res.report["polycube"]
     row = dict(name=name, genus=genus, tets=len(res.tets), inverted=int(inverted.sum()), min_q1=float(q1.min()),
                mean_q1=float(q1.mean()), h=res.report["hausdorff_rel"], s=s, per_tet=s / len(res.tets))
-    print(f"  {'automatic' if pc is None else 'given    '} {row['tets']:7d} tets, inverted {row['inverted']}, "
+    print(f"  {'automatic' if automatic else 'given    '} {row['tets']:7d} tets, inverted {row['inverted']}, "
           f"q1 min {row['min_q1']:.3f} mean {row['mean_q1']:.3f}, hausdorff {100 * row['h']:.3f}% of the diagonal, "
           f"{s:.2f} s; polycube {p['cubes']} cubes, {p['charts']} charts, {p['corners']} corners, map distortion "
           f"mean {p['mean_conformal_distortion']:.2f} max {p['max_conformal_distortion']:.3g}")
-    t = res.report["times"]
+    t = dict(res.report["times"], **({} if build_s is None else {"polycube": build_s}))
     print("            s: " + ", ".join(f"{k} {t[k]:.2f}" for k in ("intake", "polycube", "refine", "sus", "report") if k in t)
           + f"; SUS sweeps {res.stats['sus_sweeps']}, inverted after mapping {res.stats['inverted_after_mapping']}")
     return row, ""
