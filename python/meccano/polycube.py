@@ -471,6 +471,79 @@ def _candidate_map(va, f, adj, area, labels, genus):
     return pc, rep
 
 
+def _first_valid(va, f, adj, area, betas, genus, side, why):
+    """The plain labelling at each beta in turn; (pc, rep, beta, None) of the first valid map, or
+    None (each failure appended to why)."""
+    from . import polycube_label as lab
+
+    for beta in betas:
+        labels, _, err = _labelling(va, f, adj, beta, None, None)
+        try:
+            if err is not None:
+                raise err
+            pc, rep = _candidate_map(va, f, adj, area, labels, genus)
+        except (lab.LayoutError, PolycubeError) as e:
+            why.append(f"{side} orientation, beta {beta:g}: {e}")
+            continue
+        return pc, rep, beta, None
+    return None
+
+
+def _least_distorted(va, f, adj, n, area, levels, betas, weights, genus, side, why):
+    """Every candidate: the plain labelling at each beta and, from the smallest beta at which a
+    plain labelling was valid (twice the labels make more charts, which need at least that much
+    smoothing: the rocker arm's levels at beta 1 and 3 gave 8 candidates, none valid), the
+    depth-level labelling at each beta and depth weight. Returns ((pc, rep, beta, weight) of the
+    least mean distortion or None, the valid ones [(beta, weight, charts, distortion)] in the
+    order beta, then plain, then the depth weights); failures are appended to why."""
+    from . import polycube_label as lab
+    from . import polycube_levels as lev
+
+    def labelling(beta, weight):
+        terms = None if weight is None else lev.level_terms(va, f, n, area, levels, weight)
+        labels, _, err = _labelling(va, f, adj, beta, terms, None)
+        return labels, err
+
+    # Labelled in one process: OR-Tools' max-flow holds the GIL (threads would not overlap), and
+    # two forked workers were slower on the shared 2-core machine (rocker arm 15.0-15.2 s wall
+    # against 13.8-14.1 s, the same results).
+    got = {(b, None): labelling(b, None) for b in betas}
+    maps = {}
+
+    def mapped(key):
+        labels, err = got[key]
+        try:
+            if err is not None:
+                raise err
+            maps[key] = _candidate_map(va, f, adj, area, labels, genus)
+        except (lab.LayoutError, PolycubeError) as e:
+            maps[key] = e
+        return maps[key]
+
+    first = next((i for i, b in enumerate(betas) if not isinstance(mapped((b, None)), Exception)), len(betas))
+    got.update({(b, w): labelling(b, w) for b in betas[first:] for w in weights[1:]})
+    seen, valid, best = set(), [], None
+    for key in [(b, w) for b in betas for w in weights if (b, w) in got]:
+        beta, weight = key
+        where = f"{side} orientation, beta {beta:g}{'' if weight is None else f', depth weight {weight:g}'}"
+        labels, err = got[key]
+        if err is None:
+            k = labels.tobytes()
+            if k in seen:  # the same layout as an earlier candidate's, so the same map
+                continue
+            seen.add(k)
+        res = maps[key] if key in maps else mapped(key)
+        if isinstance(res, Exception):
+            why.append(f"{where}: {res}")
+            continue
+        pc, rep = res
+        sigma = rep["mean_conformal_distortion"]
+        valid.append((beta, weight, len(rep["charts"]), sigma))
+        if best is None or sigma < best[1]["mean_conformal_distortion"]:
+            best = (pc, rep, beta, weight)
+    return best, valid
+
+
 def _build_curved(vertices, faces, betas, depth_weights, choose) -> tuple[Polycube, dict]:
     import time
 
@@ -490,47 +563,19 @@ def _build_curved(vertices, faces, betas, depth_weights, choose) -> tuple[Polycu
         n, area = lab.normals_areas(va, f)
         levels = lev.depth_levels(va, f, n, area) if depth_weights else [None]
         weights = [None] + (list(depth_weights) if any(x is not None for x in levels) else [])
-        seen, valid, best = set(), [], None
-        plain_valid = False
-        for beta in betas:
-            # Depth levels only from the smallest smoothing weight at which a plain labelling
-            # was valid: twice the labels make more charts, which need at least that much
-            # smoothing (the rocker arm's levels at beta 1 and 3: 8 candidates, none valid).
-            for weight in weights:
-                if weight is not None and not plain_valid:
-                    break
-                where = (f"{'input' if np.array_equal(rot, np.eye(3)) else 'turned'} orientation, beta {beta:g}"
-                         f"{'' if weight is None else f', depth weight {weight:g}'}")
-                terms = None if weight is None else lev.level_terms(va, f, n, area, levels, weight)
-                labels, cut, err = _labelling(va, f, adj, beta, terms, None)
-                if err is not None:
-                    why.append(f"{where}: {err}")
-                    continue
-                key = labels.tobytes()
-                if key in seen:  # the same layout as an earlier candidate's, so the same map
-                    continue
-                seen.add(key)
-                try:
-                    pc, rep = _candidate_map(va, f, adj, area, labels, genus)
-                except (lab.LayoutError, PolycubeError) as e:
-                    why.append(f"{where}: {e}")
-                    continue
-                sigma = rep["mean_conformal_distortion"]
-                plain_valid = True
-                valid.append((beta, weight, len(rep["charts"]), sigma))
-                if best is None or sigma < best[1]["mean_conformal_distortion"]:
-                    best = (pc, rep, beta, weight)
-                if choose == "first":
-                    break
-            if best is not None and choose == "first":
-                break
+        side = 'input' if np.array_equal(rot, np.eye(3)) else 'turned'
+        if choose == "first":
+            best = _first_valid(va, f, adj, area, betas, genus, side, why)
+        else:
+            best, valid = _least_distorted(va, f, adj, n, area, levels, betas, weights, genus, side, why)
         if best is not None:
             break
     else:
         raise PolycubeBuildError("no automatic polycube for this solid: " + "; ".join(why), "no_valid_labelling")
     pc, rep, beta, weight = best
     pc.rotation = rot
-    rep.update(rotation=rot.tolist(), beta=beta, depth_weight=weight, candidates=valid,
+    rep.update(rotation=rot.tolist(), beta=beta, depth_weight=weight,
+               candidates=[(beta, None, len(rep["charts"]), rep["mean_conformal_distortion"])] if choose == "first" else valid,
                alignment_cost=cost if rot is turns[0] else cost0, input_alignment_cost=cost0,
                build_s=time.perf_counter() - t0)
     return pc, rep
