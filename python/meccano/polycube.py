@@ -420,26 +420,27 @@ def build_curved_polycube(vertices, faces, betas=BETAS, depth_weights=DEPTH_WEIG
 LEVEL_SWEEPS = 2
 
 
-def _labelling(va, f, adj, beta, terms, start):
-    """One candidate's repaired direction labels, or None with why not, and its cut's labels.
+def _labelling(va, f, adj, beta, terms):
+    """One candidate's repaired direction labels and None, or None and why there are none.
 
-    One sweep of the cut first: a candidate whose one-sweep labelling, repaired, has no valid
-    layout is given up (the rocker arm's plain beta 1 and 3: 12 max-flows of its 42).
-    Otherwise the cut goes on from there to convergence: the labels of one uninterrupted cut,
-    except that a first sweep gaining under 0.1 % (which would end that cut) is followed by one
-    more (the double torus's: the same labels)."""
+    Plain labels (terms None): one sweep of the cut first; a candidate whose one-sweep
+    labelling, repaired, has no valid layout is given up (the rocker arm's plain beta 1 and 3:
+    12 max-flows of its 42). Otherwise the cut goes on from there to convergence: the labels of
+    one uninterrupted cut, except that a first sweep gaining under 0.1 % (which would end that
+    cut) is followed by one more (the double torus's: the same labels). Depth-level labels
+    (terms of ``polycube_levels.level_terms``): LEVEL_SWEEPS sweeps, no probe."""
     from . import polycube_label as lab
 
-    if terms is not None:  # depth levels: two sweeps, no probe, one hard sweep (see LEVEL_SWEEPS)
-        labels, cut = lab.label(va, f, beta, adj, start=start, sweeps=LEVEL_SWEEPS, terms=terms, hard_sweeps=1)
-        return labels, cut, None
-    probe, cut = lab.label(va, f, beta, adj, start=start, sweeps=1, terms=terms)
+    if terms is not None:
+        labels, _ = lab.label(va, f, beta, adj, sweeps=LEVEL_SWEEPS, terms=terms, hard_sweeps=1)
+        return labels, None
+    probe, cut = lab.label(va, f, beta, adj, sweeps=1)
     try:
         lab.analyse(probe, f, adj, len(va))
     except lab.LayoutError as e:
-        return None, cut, e
-    labels, cut = lab.label(va, f, beta, adj, start=cut, terms=terms)
-    return labels, cut, None
+        return None, e
+    labels, _ = lab.label(va, f, beta, adj, start=cut)
+    return labels, None
 
 
 def _candidate_map(va, f, adj, area, labels, genus):
@@ -477,7 +478,7 @@ def _first_valid(va, f, adj, area, betas, genus, side, why):
     from . import polycube_label as lab
 
     for beta in betas:
-        labels, _, err = _labelling(va, f, adj, beta, None, None)
+        labels, err = _labelling(va, f, adj, beta, None)
         try:
             if err is not None:
                 raise err
@@ -501,8 +502,7 @@ def _least_distorted(va, f, adj, n, area, levels, betas, weights, genus, side, w
 
     def labelling(beta, weight):
         terms = None if weight is None else lev.level_terms(va, f, n, area, levels, weight)
-        labels, _, err = _labelling(va, f, adj, beta, terms, None)
-        return labels, err
+        return _labelling(va, f, adj, beta, terms)
 
     # Labelled in one process: OR-Tools' max-flow holds the GIL (threads would not overlap), and
     # two forked workers were slower on the shared 2-core machine (rocker arm 15.0-15.2 s wall
