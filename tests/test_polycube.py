@@ -410,3 +410,18 @@ def test_the_least_distorted_choice_keeps_the_candidate_of_least_map_distortion(
     assert not inverted.any() and res.report["hausdorff_rel"] < 0.01
     with pytest.raises(ValueError, match="choose"):
         build_curved_polycube(v, f, choose="best")
+
+
+def test_polycube_command_chooses_the_least_distorted_layout_on_request(tmp_path):
+    from meccano.polycube import build_polycube
+
+    v, f, _ = _hub_and_arm()
+    src, pj = tmp_path / "hub.obj", tmp_path / "p.json"
+    meshio.write(src, meshio.Mesh(v, [("triangle", f)]))
+    r = run_cli("polycube", src, "-o", pj, "--choose", "least_distorted")
+    assert r.returncode == 0, r.stderr
+    pc, rep = build_polycube(meshio.read(src).points, f, choose="least_distorted")
+    assert f"of {len(rep['candidates'])} valid candidate(s)" in r.stdout and f"beta {rep['beta']:g}" in r.stdout
+    assert np.array_equal(read_polycube(pj).cubes, pc.cubes)
+    r = run_cli("polycube", src, "-o", pj, "--choose", "best")
+    assert r.returncode == 2 and "invalid choice" in r.stderr
