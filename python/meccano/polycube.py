@@ -376,7 +376,7 @@ DEPTH_WEIGHTS = (1.0, 2.0, 4.0)
 #: every candidate (plain and depth-level labels, each smoothing and depth weight) and keeps the
 #: map of least mean sigma1/sigma2; "first" keeps the first plain labelling's, in the order of
 #: the smoothing weights.
-CHOICES = ("least_distorted", "first")
+CHOICES = ("first", "least_distorted")
 
 
 def build_curved_polycube(vertices, faces, betas=BETAS, depth_weights=DEPTH_WEIGHTS,
@@ -389,11 +389,14 @@ def build_curved_polycube(vertices, faces, betas=BETAS, depth_weights=DEPTH_WEIG
     length, rectangle cuts, one mean value solve), proven one-to-one by the exact chart validation.
 
     The candidates are the plain labelling at each smoothing weight in ``betas`` and, when some
-    direction's flat faces lie at two depths, the depth-level labelling at each of them and each
-    depth weight in ``depth_weights``. ``choose`` (see CHOICES) says which valid one is kept:
-    the mean distortion of the map ranks the layouts as their meshes' quality does (measured on
-    the five curved benchmark solids, docs/parts/polycube.md). The other orientation (the
-    input's own, when the alignment turned the solid) is tried only when the first gives none.
+    direction's flat faces lie at two depths, the depth-level labelling at each depth weight in
+    ``depth_weights`` and each smoothing weight from the smallest at which a plain labelling was
+    valid. ``choose`` (see CHOICES) says which valid one is kept. The map's mean distortion
+    ranked the layouts as their meshes' quality on the five curved benchmark solids, but not on
+    the made hub and arm of the tests, and the rocker arm's least distorted layout has the larger
+    surface error (docs/parts/polycube.md), so "first" is the default. The other orientation
+    (the input's own, when the alignment turned the solid) is tried only when the first gives
+    none.
 
     Returns (Polycube with vertex_map, report); the report's ``rotation`` is the turn R (3 by 3)
     applied to the solid (about its vertex centroid) before labelling; the map is of the turned
@@ -415,8 +418,9 @@ def build_curved_polycube(vertices, faces, betas=BETAS, depth_weights=DEPTH_WEIG
 #: Sweeps of the depth-level cut (twelve labels at most, so a sweep is up to twelve max-flows),
 #: and one sweep of its repair's hard cut (after the greedy parting, which already leaves no
 #: opposite labels touching). Each cut is one candidate among several, scored by its map, so it
-#: need not be run to convergence: on the rocker arm two sweeps gave the layouts of six in five
-#: of six (beta, depth weight) pairs and the same least distorted one, at 0.5-0.9 of the CPU.
+#: need not be run to convergence: on the rocker arm two sweeps gave the same least distorted
+#: layout as six (the toroid, beta 16, lambda 2) and two more valid candidates (beta 8, lambda 1
+#: and 2, which six sweeps left invalid), at 0.5-0.9 of the CPU.
 LEVEL_SWEEPS = 2
 
 
