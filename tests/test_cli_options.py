@@ -45,6 +45,7 @@ def test_mesh_output_format_is_checked_before_meshing(tmp_path, capsys, monkeypa
     (["--max-error-rel", "-1"], "--max-error-rel"),
     (["--min-level", "-1"], "--min-level"),
     (["--min-level", "31"], "--min-level"),
+    (["--max-elements", "0"], "--max-elements"),
     (["--report", "r.txt"], "--report"),
     (["--png", "pics/"], "--png"),
 ])

@@ -318,3 +318,13 @@ def test_nefertiti_at_the_papers_middle_size_is_valid():
     assert rep["q1"]["mean"] > 0.72 and rep["q1"]["min"] > 0.03
     o, edge = np.array(res.stats["cube_origin"]), res.stats["cube_edge"]
     assert (signed_volumes((res.parametric - o) / edge, res.tets) > 0).all()
+
+
+def test_an_element_budget_overrun_is_its_own_error():
+    v, f = star_surface()
+    with pytest.raises(meccano.ElementBudgetError, match="element budget exceeded: the refinement passed 2000 elements"):
+        meccano.mesh(v, f, max_elements=2000)
+    assert issubclass(meccano.ElementBudgetError, meccano.MeccanoError)
+    assert meccano.mesh(v, f, max_elements=10 ** 7).report["inverted"] == 0
+    with pytest.raises(meccano.OptionError, match="max_elements"):
+        meccano.mesh(v, f, max_elements=0)

@@ -6,7 +6,7 @@ from importlib.metadata import version as _version
 
 __version__ = _version("meccano")  # pyproject takes it from the Cargo workspace
 
-from ._core import MeccanoError
+from ._core import ElementBudgetError, MeccanoError
 from . import io
 from .bisection import Polycube, RefinementForest
 from .quality import quality_report, tet_quality
@@ -19,7 +19,7 @@ from .batch import batch
 from .surface import Surface, SurfaceError, SurfaceReadError, check_surface, read_surface, write_surface
 
 __all__ = [
-    "CubeMap", "MeccanoError", "Polycube", "RefinementForest", "Surface", "SurfaceError",
+    "CubeMap", "ElementBudgetError", "MeccanoError", "Polycube", "RefinementForest", "Surface", "SurfaceError",
     "SurfaceReadError", "check_surface", "cube_map", "quality_report", "read_surface", "smooth",
     "tet_quality", "write_surface",
 ]

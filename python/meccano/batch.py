@@ -253,7 +253,8 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
           memory_limit: int | None = None, force: bool = False, png: bool = False, format: str = ".vtu",
           threads: int | None = None, progress: bool = True, eps: float | None = None, eps_rel: float | None = None,
           max_error: float | None = None, max_error_rel: float | None = None,
-          fill_holes: bool = False, min_level: int = 9, polish_sweeps: int = 0, log=None) -> list[dict]:
+          fill_holes: bool = False, min_level: int = 9, polish_sweeps: int = 0, max_elements: int | None = None,
+          log=None) -> list[dict]:
     """Mesh many surfaces; returns the results table (one dict per input, keys :data:`COLUMNS`).
 
     inputs: file paths, folders (searched recursively for .obj .stl .ply .off .vtk .vtu) or glob
@@ -264,7 +265,8 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
     Dask scheduler instead. timeout: seconds per input; memory_limit: resident bytes per input.
     threads: engine threads per input (default: cores / workers locally, 1 on a scheduler).
     force: redo inputs already done with the same content and options.
-    eps, eps_rel, max_error, max_error_rel, fill_holes, min_level, polish_sweeps: as :func:`meccano.mesh`.
+    eps, eps_rel, max_error, max_error_rel, fill_holes, min_level, polish_sweeps, max_elements: as
+    :func:`meccano.mesh`.
     log: where the dashboard address and totals are printed (default stderr; None when
     ``progress`` is False).
     Every option is checked before any work (:class:`meccano.OptionError`).
@@ -274,6 +276,8 @@ def batch(inputs, out, *, workers: int | None = None, scheduler: str | None = No
     if polish_sweeps:
         # Only when asked, so the options hash (redo detection) of earlier runs is unchanged.
         mesh_kw["polish_sweeps"] = int(polish_sweeps)
+    if max_elements is not None:
+        mesh_kw["max_elements"] = max_elements
     opt.mesh_options(**{k: v for k, v in mesh_kw.items() if k != "fill_holes"})
     fmt = format if str(format).startswith(".") else f".{format}"
     if fmt.lower() not in opt.MESH_OUTPUT_FORMATS:

@@ -78,7 +78,8 @@ def _progress_bar(enabled: bool):
 def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None, *, max_error: float | None = None,
          max_error_rel: float | None = None, fill_holes: bool = False,
          merge_tolerance: float = DEFAULT_MERGE_TOLERANCE, min_level: int = 9, max_level: int = 30,
-         max_sweeps: int = 300, polish_sweeps: int = 0, progress: bool = False, polycube=None) -> MeshResult:
+         max_sweeps: int = 300, polish_sweeps: int = 0, max_elements: int | None = None, progress: bool = False,
+         polycube=None) -> MeshResult:
     """Mesh the solid bounded by a surface.
 
     vertices: #V by 3 float; faces: #F by 3 int (0-based). The inputs are not modified.
@@ -94,6 +95,9 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     polish_sweeps: after SUS has made the mesh valid, up to this many more SUS sweeps to a tighter
     settling test, boundary nodes sliding on the surface within the distance bound the mesh has
     then (0: none). Raises the quality at a cost in time (docs/parts/mesher.md).
+    max_elements: the refinement stops with :class:`meccano.ElementBudgetError` once it has built
+    more elements than this before meeting the tolerance (None: no limit), a bound on the time
+    and memory a tolerance too fine for the surface would take.
     polycube: a :class:`meccano.polycube.Polycube` (cubes, placement, and the map of the
     surface's vertices, in the input's vertex order, onto its boundary): the meccano for a
     solid of genus > 0 (or any genus), instead of the cube. The report then holds ``polycube``
@@ -106,10 +110,11 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     Raises :class:`meccano.OptionError` for a bad option and the :class:`meccano.SurfaceError`
     subclass of ``meccano check`` for a bad surface (both before any meshing), the named
     :class:`meccano.polycube.PolycubeError` subclasses for a bad polycube or map,
-    :class:`meccano.MeccanoError` for a failed stage.
+    :class:`meccano.UntanglingError` for a mesh left inverted, :class:`meccano.ElementBudgetError`
+    for a refinement past ``max_elements``, :class:`meccano.MeccanoError` for another failed stage.
     """
     mesh_options(eps=eps, eps_rel=eps_rel, max_error=max_error, max_error_rel=max_error_rel, min_level=min_level,
-                 max_level=max_level, max_sweeps=max_sweeps, polish_sweeps=polish_sweeps)
+                 max_level=max_level, max_sweeps=max_sweeps, polish_sweeps=polish_sweeps, max_elements=max_elements)
     t0 = time.perf_counter()
     surf = check_surface(vertices, faces, merge_tolerance=merge_tolerance, fill_holes=fill_holes)
     vertex_map = None
@@ -135,9 +140,10 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
     bar, update = _progress_bar(progress)
     try:
         tol = [None if x is None else float(x) for x in (eps, eps_rel, max_error, max_error_rel)]
+        budget = None if max_elements is None else int(max_elements)
         if polycube is None:
             out = _core.mesh_surface(surf.vertices, surf.faces, *tol, int(min_level), int(max_level),
-                                     int(max_sweeps), int(polish_sweeps), update)
+                                     int(max_sweeps), int(polish_sweeps), budget, update)
         else:
             # an automatic polycube's map is of the solid turned to the axes: the core meshes it turned
             turn = None if polycube.rotation is None else np.asarray(polycube.rotation, dtype=np.float64).tolist()
@@ -145,7 +151,7 @@ def mesh(vertices, faces, eps: float | None = None, eps_rel: float | None = None
                 out = _core.mesh_polycube(surf.vertices, surf.faces, np.asarray(polycube.cubes, dtype=np.int64), vertex_map,
                                           None if polycube.origin is None else [float(x) for x in polycube.origin],
                                           polycube.edge, turn, *tol, int(min_level), int(max_level),
-                                          int(max_sweeps), int(polish_sweeps), update)
+                                          int(max_sweeps), int(polish_sweeps), budget, update)
             except _core.PolycubeError as e:
                 raise named(e) from None
     finally:

@@ -124,7 +124,7 @@ def output_prefix(name: str, prefix, suffixes, *, inputs=()) -> Path:
 
 
 def mesh_options(*, eps=None, eps_rel=None, max_error=None, max_error_rel=None, min_level=9, max_level=MAX_LEVEL,
-                 max_sweeps=300, polish_sweeps=0) -> None:
+                 max_sweeps=300, polish_sweeps=0, max_elements=None) -> None:
     """The options of :func:`meccano.mesh` (and ``meccano mesh``), checked together."""
     given = [n for n, x in (("eps (--eps)", eps), ("eps_rel (--eps-rel)", eps_rel), ("max_error (--max-error)", max_error),
                             ("max_error_rel (--max-error-rel)", max_error_rel)) if x is not None]
@@ -138,3 +138,5 @@ def mesh_options(*, eps=None, eps_rel=None, max_error=None, max_error_rel=None, 
     integer_in("min_level (--min-level)", min_level, 0, max_level)
     integer_in("max_sweeps", max_sweeps, 0)
     integer_in("polish_sweeps (--polish-sweeps)", polish_sweeps, 0)
+    if max_elements is not None:
+        integer_in("max_elements (--max-elements)", max_elements, 1)

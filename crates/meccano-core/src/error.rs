@@ -36,6 +36,11 @@ pub enum MeccanoError {
     #[error("untangling failed: {inverted} of {tets} tetrahedra are still inverted ({why}); they sit where the mapped boundary folds over a thin feature or a sharp rim (seen at fine tolerances, e.g. on the ears of a scanned bust): a larger tolerance meshed every test surface")]
     UntanglingFailed { inverted: usize, tets: usize, why: String },
 
+    /// The refinement built more elements than its budget allows before every boundary face met
+    /// the tolerance ([`crate::mesher::pipeline::MeshOptions::max_leaves`]); no mesh is made.
+    #[error("element budget exceeded: the refinement passed {budget} elements ({leaves} built) before every boundary face met the tolerance; give a larger budget or a larger tolerance")]
+    ElementBudgetExceeded { budget: usize, leaves: usize },
+
     /// A polycube meccano (or a map onto it) that cannot be used; `defect` names what is wrong.
     #[error("polycube: {message}")]
     Polycube { defect: PolycubeDefect, message: String },

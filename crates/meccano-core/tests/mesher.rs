@@ -303,7 +303,7 @@ fn a_length_tolerance_bounds_the_distance_to_the_surface_both_ways_and_keeps_the
 }
 
 #[test]
-fn a_refinement_past_its_element_budget_stops_and_the_map_is_given_up_on() {
+fn a_refinement_past_its_element_budget_stops_with_the_budget_error() {
     let map = bumpy();
     let (v, f) = map.triangulate(24);
     let opts = MeshOptions { tolerance: Tolerance::Relative(1e-7), min_level: 6, ..MeshOptions::default() };
@@ -312,11 +312,13 @@ fn a_refinement_past_its_element_budget_stops_and_the_map_is_given_up_on() {
     let mut rounds = 0;
     let err = mesh_solid(&map, &v, &f, &MeshOptions { max_leaves: budget, ..opts }, &mut |stage, _, _| rounds += (stage == "refine") as usize);
     match err {
-        Err(meccano_core::MeccanoError::UntanglingFailed { tets, why, .. }) => {
-            assert!(tets > budget && tets < full.forest_leaves, "stopped at {tets} leaves, budget {budget}, full {}", full.forest_leaves);
-            assert!(why.contains("not mapped"), "{why}");
+        Err(e) => {
+            let &meccano_core::MeccanoError::ElementBudgetExceeded { budget: b, leaves } = &e else { panic!("expected the budget to stop the refinement, got {e}") };
+            assert_eq!(b, budget);
+            assert!(leaves > budget && leaves < full.forest_leaves, "stopped at {leaves} leaves, budget {budget}, full {}", full.forest_leaves);
+            assert!(e.to_string().contains("element budget"), "{e}");
         }
-        other => panic!("expected the budget to stop the refinement, got {:?}", other.map(|m| m.tets.len())),
+        Ok(m) => panic!("expected the budget to stop the refinement, got a mesh of {} elements", m.tets.len()),
     }
     assert!(rounds > 0);
 }

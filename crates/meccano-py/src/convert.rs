@@ -10,6 +10,7 @@ pub fn core_err(e: meccano_core::MeccanoError) -> PyErr {
         // The defect's name goes along, so Python raises the matching named error.
         meccano_core::MeccanoError::Polycube { defect, .. } => crate::PolycubeError::new_err((e.to_string(), defect.name())),
         meccano_core::MeccanoError::UntanglingFailed { .. } => crate::UntanglingError::new_err(e.to_string()),
+        meccano_core::MeccanoError::ElementBudgetExceeded { .. } => crate::ElementBudgetError::new_err(e.to_string()),
         _ => MeccanoError::new_err(e.to_string()),
     }
 }

@@ -21,7 +21,7 @@ use pyo3::types::PyDict;
 /// `progress(stage, done, total)` is called with the GIL as the stages advance.
 /// Returns a dict of arrays (points, tets, parametric, boundary, leaf_of_tet) and statistics.
 #[pyfunction]
-#[pyo3(signature = (vertices, faces, eps, eps_rel, max_error, max_error_rel, min_level, max_level, max_sweeps, polish_sweeps, progress))]
+#[pyo3(signature = (vertices, faces, eps, eps_rel, max_error, max_error_rel, min_level, max_level, max_sweeps, polish_sweeps, max_elements, progress))]
 #[allow(clippy::too_many_arguments)]
 fn mesh_surface<'py>(
     py: Python<'py>,
@@ -35,11 +35,12 @@ fn mesh_surface<'py>(
     max_level: u8,
     max_sweeps: usize,
     polish_sweeps: usize,
+    max_elements: Option<usize>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = points(&vertices, "vertices")?;
     let f = indices::<3>(&faces, "face", v.len())?;
-    let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps, polish_sweeps)?;
+    let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps, polish_sweeps, max_elements)?;
     let out = py.detach(|| pipeline::mesh_surface(&v, &f, &Default::default(), &opts, &mut progress_callback(&progress))).map_err(core_err)?;
     output_dict(py, &out)
 }
@@ -102,7 +103,7 @@ fn output_dict<'py>(py: Python<'py>, out: &pipeline::MeshOutput) -> PyResult<Bou
 
 /// The mesher's options from the arguments both mesh functions take.
 /// `tol` is (eps, eps_rel, max_error, max_error_rel), at most one given.
-fn mesh_options(tol: [Option<f64>; 4], min_level: u32, max_level: u8, max_sweeps: usize, polish_sweeps: usize) -> PyResult<MeshOptions> {
+fn mesh_options(tol: [Option<f64>; 4], min_level: u32, max_level: u8, max_sweeps: usize, polish_sweeps: usize, max_elements: Option<usize>) -> PyResult<MeshOptions> {
     let tolerance = match tol {
         [None, None, None, None] => MeshOptions::default().tolerance,
         [Some(e), None, None, None] => Tolerance::Absolute(e),
@@ -111,7 +112,8 @@ fn mesh_options(tol: [Option<f64>; 4], min_level: u32, max_level: u8, max_sweeps
         [None, None, None, Some(r)] => Tolerance::LengthRelative(r),
         _ => return Err(crate::MeccanoError::new_err("give one tolerance at most: eps, eps_rel, max_error or max_error_rel")),
     };
-    let mut opts = MeshOptions { tolerance, min_level, max_level, polish_sweeps, ..MeshOptions::default() };
+    let max_leaves = max_elements.unwrap_or(usize::MAX);
+    let mut opts = MeshOptions { tolerance, min_level, max_level, polish_sweeps, max_leaves, ..MeshOptions::default() };
     opts.sus.max_sweeps = max_sweeps;
     Ok(opts)
 }
@@ -179,7 +181,7 @@ fn summary_dict<'py>(py: Python<'py>, b: &PolycubeBoundary) -> PyResult<Bound<'p
 /// Other arguments as `mesh_surface`. The dict also holds `polycube` (see polycube_summary, with
 /// the map's distortion).
 #[pyfunction]
-#[pyo3(signature = (vertices, faces, cubes, vertex_map, origin, edge, rotation, eps, eps_rel, max_error, max_error_rel, min_level, max_level, max_sweeps, polish_sweeps, progress))]
+#[pyo3(signature = (vertices, faces, cubes, vertex_map, origin, edge, rotation, eps, eps_rel, max_error, max_error_rel, min_level, max_level, max_sweeps, polish_sweeps, max_elements, progress))]
 #[allow(clippy::too_many_arguments)]
 fn mesh_polycube<'py>(
     py: Python<'py>,
@@ -198,6 +200,7 @@ fn mesh_polycube<'py>(
     max_level: u8,
     max_sweeps: usize,
     polish_sweeps: usize,
+    max_elements: Option<usize>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = points(&vertices, "vertices")?;
@@ -211,7 +214,7 @@ fn mesh_polycube<'py>(
         )));
     };
     let q = points(&q, "vertex_map")?;
-    let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps, polish_sweeps)?;
+    let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps, polish_sweeps, max_elements)?;
     let (map, out) = py
         .detach(|| pipeline::mesh_polycube(b, &v, &f, &q, PolycubePlacement { origin, edge }, rotation, &opts, &mut progress_callback(&progress)))
         .map_err(core_err)?;

@@ -52,12 +52,16 @@ def add_mesh_options(p):
     p.add_argument("--polish-sweeps", type=int, default=0, metavar="N",
                    help="after untangling, up to N more SUS sweeps with the boundary sliding on the surface within "
                         "its distance bound: better quality, more time (default 0: none)")
+    p.add_argument("--max-elements", type=int, default=None, metavar="N",
+                   help="stop with ElementBudgetError once the refinement has built more than N elements before "
+                        "meeting the tolerance (default: no limit)")
 
 
 def mesh_kwargs(args) -> dict:
     """The keyword arguments of :func:`meccano.mesh` from parsed options, checked."""
     kw = dict(eps=args.eps, eps_rel=args.eps_rel, max_error=args.max_error, max_error_rel=args.max_error_rel,
-              fill_holes=args.fill_holes, min_level=args.min_level, polish_sweeps=args.polish_sweeps)
+              fill_holes=args.fill_holes, min_level=args.min_level, polish_sweeps=args.polish_sweeps,
+              max_elements=args.max_elements)
     mesh_options(**{k: v for k, v in kw.items() if k != "fill_holes"})
     return kw
 

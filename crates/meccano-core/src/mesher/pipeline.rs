@@ -294,14 +294,17 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
     let mut rank = param.orientation_rank;
     let mut tried = 0;
     // The first map's failure, the one reported when every map fails.
-    let mut first_failure: Option<(usize, usize, String)> = None;
+    let mut first_failure: Option<MeccanoError> = None;
     loop {
         let t = Instant::now();
         let map = crate::param::parameterize(v, f, &crate::param::ParamOptions { orientation_rank: rank, ..param.clone() })?;
         param_seconds += t.elapsed().as_secs_f64();
         progress("param", rank + 1, map.stats.orientations_valid);
         tried += 1;
-        let budget = first_failure.as_ref().map_or(opts.max_leaves, |&(_, tets, _)| opts.max_leaves.min(RETRY_GROWTH.saturating_mul(tets)));
+        let budget = match &first_failure {
+            Some(MeccanoError::UntanglingFailed { tets, .. }) => opts.max_leaves.min(RETRY_GROWTH.saturating_mul(*tets)),
+            _ => opts.max_leaves,
+        };
         match mesh_solid(&map, v, f, &MeshOptions { max_leaves: budget, ..*opts }, progress) {
             Ok(mut out) => {
                 out.orientation_rank = rank;
@@ -311,12 +314,15 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
                 out.surface_map = Some(SurfaceMap::from_cube_map(&map));
                 return Ok(out);
             }
-            Err(MeccanoError::UntanglingFailed { inverted, tets, why }) => {
-                let (inverted, tets, why) = first_failure.get_or_insert((inverted, tets, why)).clone();
+            Err(e @ (MeccanoError::UntanglingFailed { .. } | MeccanoError::ElementBudgetExceeded { .. })) => {
                 if tried >= opts.map_attempts.max(1) || rank + 1 >= map.stats.orientations_valid {
-                    let why = format!("{why}, with the {tried} least distorted cube orientation{}", if tried == 1 { "" } else { "s" });
-                    return Err(MeccanoError::UntanglingFailed { inverted, tets, why });
+                    let maps = format!("with the {tried} least distorted cube orientation{}", if tried == 1 { "" } else { "s" });
+                    return Err(match first_failure.unwrap_or(e) {
+                        MeccanoError::UntanglingFailed { inverted, tets, why } => MeccanoError::UntanglingFailed { inverted, tets, why: format!("{why}, {maps}") },
+                        e => e,
+                    });
                 }
+                first_failure.get_or_insert(e);
                 rank += 1;
             }
             Err(e) => return Err(e),
@@ -347,11 +353,7 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let index = ErrorIndex::new(map);
     let mut adapt = refine_to_tolerance(&mut forest, map, &index, &adapt_opts, &mut |r, n| progress("refine", r, n))?;
     if adapt.over_budget {
-        return Err(MeccanoError::UntanglingFailed {
-            inverted: 0,
-            tets: forest.n_leaves(),
-            why: format!("not mapped: its refinement passed {} elements before meeting the tolerance", opts.max_leaves),
-        });
+        return Err(MeccanoError::ElementBudgetExceeded { budget: opts.max_leaves, leaves: forest.n_leaves() });
     }
     // A length tolerance holds through SUS too: slides that would take a face beyond it are refused.
     let bound = opts.tolerance.is_length().then_some(eps);
