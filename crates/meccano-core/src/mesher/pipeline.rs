@@ -43,8 +43,9 @@ pub struct MeshOptions {
     /// How often the leaves of elements SUS leaves inverted are refined and the mesh mapped
     /// again before giving up.
     pub untangle_retries: usize,
-    /// Cube orientations tried by [`mesh_surface`], least distorted first, when a map leaves
-    /// elements SUS cannot untangle (the folds sit where the cube's edges and corners land).
+    /// Cube orientations of the first labelling tried by [`mesh_surface`], least distorted
+    /// first, when a map leaves elements SUS cannot untangle (the folds sit where the cube's
+    /// edges and corners land); after them each later labelling's least distorted map.
     pub map_attempts: usize,
     /// The largest forest (leaves) the refinement may build before the map is given up on
     /// (usize::MAX: no limit; [`mesh_surface`] bounds its later maps by the first map's mesh).
@@ -188,7 +189,11 @@ pub struct MeshOutput {
 /// [`mesh_solid`]. When the mesh cannot be untangled, the map of the next least distorted
 /// cube orientation is tried, up to `opts.map_attempts` maps (nefertiti at eps_rel 2.5e-9:
 /// the least distorted map left 33 of 173,866 elements inverted, the next gave a valid mesh
-/// of mean q1 0.73). The error of the last map is returned if none works.
+/// of mean q1 0.73), then the least distorted map of each later labelling of
+/// `param.labellings` (a sphere of 6 latitude bands by 300 longitudes: the three Tutte-sphere
+/// maps fold beside the poles of valence 300, the flow's map meshes it). A surface the first
+/// labelling meshes gets the same mesh as without them. The first map's error is returned if
+/// none works.
 ///
 /// Inputs: V #V by 3, F #F by 3 (a checked closed genus-0 surface), the parameterization's
 /// and the mesher's options, the progress callback of [`mesh_solid`].
@@ -291,23 +296,31 @@ fn in_own_frame<T>(
 fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::ParamOptions, opts: &MeshOptions, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<MeshOutput> {
     let t_all = Instant::now();
     let mut param_seconds = 0.0;
-    let mut rank = param.orientation_rank;
     let mut tried = 0;
+    // Cube orientations of the current labelling still to be tried.
+    let mut orientations_left = opts.map_attempts.max(1);
     // The first map's failure, the one reported when every map fails.
     let mut first_failure: Option<MeccanoError> = None;
-    loop {
+    let mut next = Some(param.clone());
+    while let Some(popts) = next.take() {
         let t = Instant::now();
-        let map = crate::param::parameterize(v, f, &crate::param::ParamOptions { orientation_rank: rank, ..param.clone() })?;
+        let map = match crate::param::parameterize(v, f, &popts) {
+            Ok(map) => map,
+            Err(e) if first_failure.is_none() => return Err(e),
+            // No later labelling gives a valid map.
+            Err(_) => break,
+        };
         param_seconds += t.elapsed().as_secs_f64();
-        progress("param", rank + 1, map.stats.orientations_valid);
+        progress("param", popts.orientation_rank + 1, map.stats.orientations_valid);
         tried += 1;
+        orientations_left -= 1;
         let budget = match &first_failure {
             Some(MeccanoError::UntanglingFailed { tets, .. }) => opts.max_leaves.min(RETRY_GROWTH.saturating_mul(*tets)),
             _ => opts.max_leaves,
         };
         match mesh_solid(&map, v, f, &MeshOptions { max_leaves: budget, ..*opts }, progress) {
             Ok(mut out) => {
-                out.orientation_rank = rank;
+                out.orientation_rank = popts.orientation_rank;
                 out.mean_conformal_distortion = map.stats.mean_conformal_distortion;
                 out.times.param = param_seconds;
                 out.times.total = t_all.elapsed().as_secs_f64();
@@ -315,19 +328,29 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
                 return Ok(out);
             }
             Err(e @ (MeccanoError::UntanglingFailed { .. } | MeccanoError::ElementBudgetExceeded { .. })) => {
-                if tried >= opts.map_attempts.max(1) || rank + 1 >= map.stats.orientations_valid {
-                    let maps = format!("with the {tried} least distorted cube orientation{}", if tried == 1 { "" } else { "s" });
-                    return Err(match first_failure.unwrap_or(e) {
-                        MeccanoError::UntanglingFailed { inverted, tets, why } => MeccanoError::UntanglingFailed { inverted, tets, why: format!("{why}, {maps}") },
-                        e => e,
-                    });
-                }
                 first_failure.get_or_insert(e);
-                rank += 1;
+                // The next cube orientation of this labelling while attempts are left, then the
+                // least distorted map of the next labelling in `param.labellings` that gives one
+                // (a sphere of needle fans: every Tutte-sphere map folds beside the poles, the
+                // flow's meshes; docs/parts/mesher.md).
+                let used = popts.labellings.iter().position(|l| l.name() == map.stats.labelling).unwrap_or(popts.labellings.len());
+                next = if orientations_left > 0 && popts.orientation_rank + 1 < map.stats.orientations_valid {
+                    Some(crate::param::ParamOptions { orientation_rank: popts.orientation_rank + 1, ..popts })
+                } else if used + 1 < popts.labellings.len() {
+                    orientations_left = 1;
+                    Some(crate::param::ParamOptions { orientation_rank: 0, labellings: popts.labellings[used + 1..].to_vec(), ..popts })
+                } else {
+                    None
+                };
             }
             Err(e) => return Err(e),
         }
     }
+    let maps = format!("with the {tried} map{} tried", if tried == 1 { "" } else { "s" });
+    Err(match first_failure.expect("a map was tried") {
+        MeccanoError::UntanglingFailed { inverted, tets, why } => MeccanoError::UntanglingFailed { inverted, tets, why: format!("{why}, {maps}") },
+        e => e,
+    })
 }
 
 /// Meshes the solid bounded by a surface.
