@@ -122,8 +122,13 @@ fn cholesky_solve<const N: usize>(h: &[[f64; N]; N], tau: f64, g: &[f64; N]) -> 
 ///   edge_length  the node's mean edge length (sets the step cap)
 /// Output: the final unknowns, the objective before and after, and the distance moved.
 pub fn minimise<const N: usize, P: LocalProblem<N>>(problem: &P, y0: [f64; N], edge_length: f64, opts: &NewtonOptions) -> LocalResult<N> {
+    minimise_from(problem, y0, problem.eval(&y0), edge_length, opts)
+}
+
+/// [`minimise`] with `problem.eval(&y0)` given (the caller evaluated it already).
+pub fn minimise_from<const N: usize, P: LocalProblem<N>>(problem: &P, y0: [f64; N], first: Option<(f64, [f64; N], [[f64; N]; N])>, edge_length: f64, opts: &NewtonOptions) -> LocalResult<N> {
     let mut y = y0;
-    let Some((mut f, mut g, mut h)) = problem.eval(&y) else {
+    let Some((mut f, mut g, mut h)) = first else {
         return LocalResult { y, start_value: f64::INFINITY, value: f64::INFINITY, moved: 0.0 };
     };
     let start_value = f;

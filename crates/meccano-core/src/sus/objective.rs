@@ -223,10 +223,19 @@ pub fn opposite_even(t: &[u32; 4], local: usize) -> [u32; 3] {
 /// Output: K*, its gradient and Hessian; None if some term is infinite (delta = 0 and a
 ///   tetrahedron is flat or inverted at x).
 pub fn node_objective(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: &[Point3], delta: f64, power: f64) -> Option<Local3> {
+    node_objective_and_worst(metric, x, opposite, points, delta, power).map(|(k, _)| k)
+}
+
+/// [`node_objective`] and the largest single-tetrahedron distortion eta* at x, from one pass
+/// over the tetrahedra (eta* as `tet_distortion` rounds it; [`node_objective_value`]'s may
+/// differ in the last bit).
+pub fn node_objective_and_worst(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: &[Point3], delta: f64, power: f64) -> Option<(Local3, f64)> {
     let mut k = Local3::ZERO;
+    let mut worst: f64 = 0.0;
     for o in opposite {
         let p = [x, points[o[0] as usize], points[o[1] as usize], points[o[2] as usize]];
         let t = tet_distortion(metric, &p, delta)?;
+        worst = worst.max(t.value);
         if power == 1.0 {
             k.add(&t);
             continue;
@@ -243,7 +252,7 @@ pub fn node_objective(metric: Metric, x: Point3, opposite: &[[u32; 3]], points: 
         }
         k.add(&u);
     }
-    Some(k)
+    Some((k, worst))
 }
 
 /// K*(x) (as in `node_objective`) and the largest single-tetrahedron distortion eta* (at
@@ -362,6 +371,11 @@ mod tests {
             let (v, worst) = node_objective_value(Metric::MeanRatio, x, &opposite, &points, delta, power).unwrap();
             assert!((v - k.value).abs() < 1e-12 * v);
             assert!(worst.powf(power) <= v && v <= 4.0 * worst.powf(power));
+            // The fused pass (the smoothing's floor from the first Newton evaluation): the same
+            // objective bit for bit, the same worst term to rounding.
+            let (kw, worst_fused) = node_objective_and_worst(Metric::MeanRatio, x, &opposite, &points, delta, power).unwrap();
+            assert_eq!((kw.value, kw.grad, kw.hess), (k.value, k.grad, k.hess));
+            assert!((worst_fused - worst).abs() < 1e-14 * worst, "{worst_fused} against {worst}");
             let step = 1e-6;
             for i in 0..3 {
                 let (mut a, mut b) = (x, x);

@@ -23,8 +23,8 @@
 
 use super::chart::BoundaryChart;
 use super::colouring::independent_sets;
-use super::local::{minimise, LocalProblem, NewtonOptions};
-use super::objective::{node_objective, node_objective_value, Metric};
+use super::local::{minimise, minimise_from, LocalProblem, NewtonOptions};
+use super::objective::{node_objective, node_objective_and_worst, node_objective_value, Metric};
 use super::submesh::Submeshes;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::predicates::orient3d;
@@ -280,9 +280,9 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         return None;
                     }
                     let delta = state.node_delta.get(v as usize).copied().unwrap_or(0.0);
-                    let floor = node_floor(state.floor, opts, pts[v as usize], submesh.opposite(v), &pts);
-                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
                     if let (Some(u), Some(chart)) = (param[v as usize], chart) {
+                        let floor = node_floor(state.floor, opts, pts[v as usize], submesh.opposite(v), &pts);
+                        let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
                         let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
                         let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
                         let r = minimise(&p, u, h, &opts.newton);
@@ -304,8 +304,13 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                         let moved = if y == r.y { r.moved } else { norm(sub(chart.point(v, y)?, pts[v as usize])) };
                         Some((v, chart.point(v, y)?, Some(y), moved / h))
                     } else {
+                        // The first Newton evaluation at x0 gives the star's minimum the floor needs.
                         let x0 = pts[v as usize];
-                        let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
+                        let first = node_objective_and_worst(opts.metric, x0, submesh.opposite(v), &pts, delta, opts.power);
+                        let floor = free_node_floor(state.floor, opts, first.as_ref().map(|f| f.1));
+                        let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
+                        let first = first.map(|(k, _)| (k.value, k.grad, k.hess));
+                        let r = minimise_from(&FreeNode { ctx }, x0, first, h, &opts.newton);
                         (r.y != x0).then_some((v, r.y, None, r.moved / h))
                     }
                 })
@@ -499,9 +504,18 @@ fn refresh_quality(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moved
 /// The quality floor of one node's move (see `SusOptions::keep_above`): the sweep's floor, or
 /// min(the star's minimum at x, max(keep_above, the sweep's floor)).
 fn node_floor(sweep_floor: Option<f64>, opts: &SusOptions, x: Point3, opposite: &[[u32; 3]], pts: &[Point3]) -> Option<f64> {
+    if sweep_floor.is_none() || opts.keep_above.is_none() {
+        return sweep_floor;
+    }
+    free_node_floor(sweep_floor, opts, node_objective_value(opts.metric, x, opposite, pts, 0.0, 1.0).map(|v| v.1))
+}
+
+/// [`node_floor`] from the star's largest distortion at x (None: infinite there). The floor
+/// exists only at delta = 0, so the sweep's own evaluation at x is the one the floor needs.
+fn free_node_floor(sweep_floor: Option<f64>, opts: &SusOptions, worst: Option<f64>) -> Option<f64> {
     let (Some(f), Some(q)) = (sweep_floor, opts.keep_above) else { return sweep_floor };
-    match node_objective_value(opts.metric, x, opposite, pts, 0.0, 1.0) {
-        Some((_, worst)) if worst > 0.0 => Some((1.0 / worst).min(q.max(f))),
+    match worst {
+        Some(worst) if worst > 0.0 => Some((1.0 / worst).min(q.max(f))),
         _ => Some(f),
     }
 }
