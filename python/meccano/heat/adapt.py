@@ -141,6 +141,16 @@ def _quality(points, tets):
             "pct_q1_below_0.3": float(100.0 * (q1 < 0.3).mean())}, q1
 
 
+def element_min(node_values, tets) -> np.ndarray:
+    """#T: the least of each tetrahedron's 4 node values (column by column: a 2-D gather and
+    min(axis=1) took 16 times as long on the bunny's 150k tetrahedra)."""
+    tets = np.asarray(tets)
+    out = node_values[tets[:, 0]]
+    for j in (1, 2, 3):
+        np.minimum(out, node_values[tets[:, j]], out=out)
+    return out
+
+
 def run_heat(mesh, problem, frame, options: HeatOptions, *, on_snapshot=None, progress=False) -> HeatRun:
     """Run the adaptive heat evolution on ``mesh`` (an AdaptiveMesh: points, tets, boundary,
     level, refine, coarsen), in ``frame`` (points are normalised by it). ``on_snapshot(t, points,
@@ -220,10 +230,12 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
             # 1. coarsen from the previous step's indicators
             skip_coarsen = max(skip_coarsen - 1, 0)
             if o.adapt and o.coarsen and last is not None and skip_coarsen == 0:
-                ta = time.perf_counter()
+                # MARK (timed with the estimate, as the refinement's marks are)
+                te = time.perf_counter()
                 lev = np.asarray(mesh.level)
-                el_floor = floor[np.asarray(mesh.tets)].min(axis=1)
-                cm = marking.coarsen(last.coarsen2, last.eta2, o.tol_space) & (lev - o.bisections >= el_floor - 1e-9)
+                cm = marking.coarsen(last.coarsen2, last.eta2, o.tol_space) & (lev - o.bisections >= element_min(floor, mesh.tets) - 1e-9)
+                timing["estimate_s"] += time.perf_counter() - te
+                ta = time.perf_counter()
                 # A coarsening pass costs the mesh a repair pass over the whole patch set, so it
                 # runs only when it can remove a noticeable share of the elements.
                 if cm.any() and cm.mean() >= o.coarsen_min_fraction:
