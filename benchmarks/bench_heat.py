@@ -6,7 +6,8 @@ manufactured problem.
    - orders on uniform meshes of the unit box (6, 12, 24 cubes a side, tau / 4 per level, the
      L-infinity(L2) and L-infinity(H1) errors; the slope between the two finest);
    - an adaptive run on AdaptiveMesh.box([-1]^3, [1]^3, 6) for t in [0, T] (T = 1 unless
-     --box-t-end: u's whole hump, from 0 back to 0): the effectivity
+     --box-t-end: u's whole hump, from 0 back to 0), tol 0.01 and the space constant derived
+     from the steady sines (--box-tol, --box-space-constant; 1 is AMDiS's): the effectivity
      max_k eta / max_k error over the run, and its space-time degrees of freedom (sum over
      steps of the nodes) against uniform runs of [-1, 1]^3 at equal L-infinity(L2) error
      (the uniform error is interpolated, or extrapolated with the measured order, in log-log).
@@ -17,7 +18,7 @@ Prints, as its last lines: heat_s, steps, solve_s_per_step, adapt_s_per_step,
 assemble_us_per_tet, min_q1_initial, min_q1_run, mean_q1_min, dofs_max, dofs_final, l2_rate,
 h1_rate, effectivity_min, effectivity_max, spacetime_dofs_vs_uniform.
 
-Usage: python benchmarks/bench_heat.py [--out DIR] [--tol T] [--box-t-end T] [--box-tol T]
+Usage: python benchmarks/bench_heat.py [--out DIR] [--tol T] [--box-t-end T] [--box-tol T] [--box-space-constant C]
 """
 from __future__ import annotations
 
@@ -83,7 +84,7 @@ def uniform_runs(ns, T, lo, hi, unit):
     return rows
 
 
-def bench_manufactured(box_t_end, box_tol, out):
+def bench_manufactured(box_t_end, box_tol, box_c, out):
     import meccano
     from meccano.cli.heat import effectivity
     from meccano.heat import Frame, HeatOptions, Manufactured, run_heat
@@ -95,12 +96,12 @@ def bench_manufactured(box_t_end, box_tol, out):
           f"H1 {rates[:, 1].round(3).tolist()}")
     m = meccano.AdaptiveMesh.box([-1.0] * 3, [1.0] * 3, 6)
     t0 = time.perf_counter()
-    run = run_heat(m, Manufactured(), Frame.of(m.points), HeatOptions(t_end=box_t_end, tol=box_tol))
+    run = run_heat(m, Manufactured(), Frame.of(m.points), HeatOptions(t_end=box_t_end, tol=box_tol, c0=box_c, c1=box_c))
     eff = effectivity(run.steps)
     err = max(s["error_l2"] for s in run.steps)
     st_adapt = sum(s["nodes"] for s in run.steps)
     tets = [s["tets"] for s in run.steps]
-    print(f"adaptive box: t in [0, {box_t_end:g}], tol {box_tol:g}: {len(run.steps)} steps, tets "
+    print(f"adaptive box: t in [0, {box_t_end:g}], tol {box_tol:g}, C0 = C1 = {box_c:.4g}: {len(run.steps)} steps, tets "
           f"{min(tets)}..{max(tets)}, Linf(L2) error {err:.4g}, effectivity {eff.min():.3g}..{eff.max():.3g}, "
           f"space-time dofs {st_adapt}, {time.perf_counter() - t0:.1f} s", flush=True)
     uni = uniform_runs((6, 12, 24), box_t_end, -1.0, 1.0, None)
@@ -150,7 +151,14 @@ def main_(argv=None):
     # The whole life of the manufactured u = sin(pi t) g(x): from 0 back to 0 (the space error
     # dominates while u grows, the time error near t = 1, where u_t is largest).
     ap.add_argument("--box-t-end", type=float, default=1.0)
-    ap.add_argument("--box-tol", type=float, default=0.05)
+    # The space constant derived from the steady sines (heat/estimator.py), and the tolerance
+    # that with it gives the accuracy the AMDiS constant C0 = C1 = 1 gave at tol 0.05 (L-infinity
+    # (L2) error 0.0084 against 0.0085).
+    from meccano.heat.estimator import KUHN_SPACE_CONSTANT
+
+    ap.add_argument("--box-tol", type=float, default=0.01)
+    ap.add_argument("--box-space-constant", type=float, default=KUHN_SPACE_CONSTANT,
+                    help="C0 = C1 of the box run (1: AMDiS's)")
     ap.add_argument("--skip-bunny", action="store_true")
     a = ap.parse_args(argv)
     Path(a.out).mkdir(parents=True, exist_ok=True)
@@ -158,7 +166,7 @@ def main_(argv=None):
 
     with threadpool_limits(limits=1, user_api="blas"):
         us = bench_assembly()
-        rate, eff, ratio = bench_manufactured(a.box_t_end, a.box_tol, a.out)
+        rate, eff, ratio = bench_manufactured(a.box_t_end, a.box_tol, a.box_space_constant, a.out)
     from meccano.heat.adapt import HeatOptions
 
     sm = None if a.skip_bunny else bench_bunny(a.out, a.tol if a.tol is not None else HeatOptions().tol)

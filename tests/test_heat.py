@@ -103,42 +103,46 @@ def test_an_eigenfunction_decays_at_its_rate():
     assert len(run.steps) == 40 and run.steps[-1]["t"] == pytest.approx(T)
 
 
-def test_estimator_effectivity_on_the_manufactured_problem_within_a_factor_3_on_the_first_half_period():
+def test_estimator_effectivity_on_the_manufactured_problem_within_a_factor_3_over_the_whole_hump():
     # Effectivity = the running maximum of eta_space + eta_time over the true L-infinity(0, t_n;
     # L2) error of the backward-Euler (dG(0)) solution, U^k on all of (t_{k-1}, t_k]: what the
-    # Eriksson-Johnson estimate bounds. On [0, 0.5] (u grows, space and time errors of one
-    # order) it stays within a factor 3 (measured 3.07..7.30, 2.38x); over [0, 1] it stays >= 1
-    # but falls to ~1.4 as the error becomes time-dominated (u -> 0 while u_t is largest): the
-    # space part alone overestimates by ~12 (next test), the time part by ~0.9, so no fixed
-    # constants give a factor 3 over both regimes (docs/parts/heat.md).
-    m = _adaptive_box([-1] * 3, [1] * 3, 6)
-    run = run_heat(m, Manufactured(), Frame.of(m.points), HeatOptions(t_end=1.0, tol=0.1))
+    # Eriksson-Johnson estimate bounds. With the space constant derived from the steady sines
+    # (not this problem) it stays within a factor 3 over u's whole hump t in [0, 1], from
+    # space- to time-dominated error (measured 1.07..2.19 at tol 0.01); with AMDiS's C0 = C1 = 1
+    # the space part overestimates ~11 times and the spread is 3.8x or more.
     from meccano.cli.heat import effectivity
+    from meccano.heat.estimator import KUHN_SPACE_CONSTANT
 
+    m = _adaptive_box([-1] * 3, [1] * 3, 6)
+    c = KUHN_SPACE_CONSTANT
+    run = run_heat(m, Manufactured(), Frame.of(m.points), HeatOptions(t_end=1.0, tol=0.01, c0=c, c1=c))
     eff = effectivity(run.steps)
-    first = np.array([s["t"] for s in run.steps]) <= 0.5 + 1e-12
-    assert eff[first].max() <= 3 * eff[first].min(), (eff[first].min(), eff[first].max())
-    assert eff.min() >= 1.0 and eff.max() <= 10.0, (eff.min(), eff.max())
+    assert eff.max() <= 3 * eff.min(), (eff.min(), eff.max())
+    assert 0.8 <= eff.min() and eff.max() <= 3.0, (eff.min(), eff.max())
     assert len({s["tets"] for s in run.steps}) > 1
-    assert all(s["eta_space"] <= 0.1 * 1.0001 and s["eta_time"] <= 0.1 * 1.0001 for s in run.steps)
+    assert all(s["eta_space"] <= 0.01 * 1.0001 and s["eta_time"] <= 0.01 * 1.0001 for s in run.steps)
     # The error at the time nodes alone is far smaller (backward Euler is nearly exact there
     # for this u): the estimate is not built to match it.
-    assert effectivity(run.steps, "error_l2").min() > 5
+    assert effectivity(run.steps, "error_l2").max() > 3
 
 
-def test_the_space_estimator_alone_overestimates_the_space_error_by_a_steady_factor():
-    # With the time error negligible (tau = 1e-3, eta_time < 2 % of eta_space) eta_space over
-    # the L2 error is the space part's own effectivity: ~12-16 with C0 = C1 = 1, the same on two
-    # meshes (so it is the constant, not a drift). This is what keeps the whole estimator's
-    # effectivity from a factor 3 over runs that pass from space- to time-dominated errors.
-    ratios = []
-    for n in (6, 10):
-        m = UniformBox([-1] * 3, [1] * 3, n)
-        o = HeatOptions(t_end=0.12, tau0=1e-3, tau_min=1e-4, tau_max=1e-3, adapt=False, tol=1e9)
-        st = run_heat(m, Manufactured(), Frame.of(m.points), o).steps[50:]
-        assert all(s["eta_time"] < 0.05 * s["eta_space"] for s in st)
-        ratios.append(np.median([s["eta_space"] / s["error_l2"] for s in st]))
-    assert all(5 < r < 30 for r in ratios) and max(ratios) < 1.5 * min(ratios), ratios
+def test_the_space_constant_is_the_steady_problems_overestimate():
+    # The steady sines (the problem KUHN_SPACE_CONSTANT is derived from) and a skewed steady
+    # solution: with C0 = C1 = 1, eta_space over the L2 error of the converged FE solution is
+    # the space estimator's own effectivity, the same on two meshes; scaled by the constant it
+    # is about 1 on both problems.
+    from meccano.heat import SteadyPeak, SteadySines
+    from meccano.heat.estimator import KUHN_SPACE_CONSTANT
+
+    for prob, lo, hi in ((SteadySines(), 0.97, 1.03), (SteadyPeak(), 1.0, 1.25)):
+        scaled = []
+        for n in (6, 10):
+            m = UniformBox([-1] * 3, [1] * 3, n)
+            o = HeatOptions(t_end=40.0, tau0=2.0, tau_min=1.0, tau_max=2.0, adapt=False, tol=1e9)
+            s = run_heat(m, prob, Frame(np.zeros(3), 1.0), o).steps[-1]
+            assert s["eta_time"] < 1e-6 * s["eta_space"]  # converged: no time error left
+            scaled.append(KUHN_SPACE_CONSTANT * s["eta_space"] / s["error_l2"])
+        assert all(lo <= r <= hi for r in scaled), (prob.name, scaled)
 
 
 def test_options_are_checked_before_any_work():

@@ -18,6 +18,17 @@ import numpy as np
 
 from .. import fem
 
+# The space part's constant (C0 = C1) for meshes of Kuhn-type tetrahedra (the Kuhn cube's 6 and
+# their bisection descendants: the box and every refinement of it), derived once from a problem
+# that is not the benchmark's: the steady -Laplace u = f with u = prod sin(pi (x_i + 1) / 2) on
+# [-1, 1]^3 (:class:`.problems.SteadySines`). With C0 = C1 = 1 (AMDiS's and ALBERTA's default)
+# eta_space there is 10.66-10.85 times the L2 error on 4, 6, 8, 12, 16, 24 cubes a side (no
+# drift: the constant is the interpolation and stability constants of the theorem for these
+# element shapes, not a property of u). On the skewed SteadyPeak the same C gives 1.09-1.18,
+# on the Gaussian frozen at its peak 1.03-1.35 (6-24 cubes; 2.3 on 4 cubes, where h = 0.5 does
+# not resolve its width). Eriksson and Johnson's theorem leaves the constants uncomputed.
+KUHN_SPACE_CONSTANT = 1.0 / 10.8
+
 
 @dataclass
 class Estimate:

@@ -149,6 +149,54 @@ class BoxEigenfunction(Problem):
         return np.zeros(len(x))
 
 
+class SteadySines(Problem):
+    """The steady problem -Laplace u = f on [-1, 1]^3, u = prod sin(pi (x_i + 1) / 2) (u = 0 on
+    the boundary; f = 3 pi^2 / 4 u, constant in time; the run starts from 0 and backward Euler
+    with long steps converges to the FE solution). It has no time error once converged, so
+    eta_space over the error is the space estimator's own effectivity: the problem its constant
+    is derived from (:data:`.estimator.KUHN_SPACE_CONSTANT`)."""
+
+    name = "steady-sines"
+    has_exact = True
+
+    def _s(self, x):
+        return np.sin(np.pi * (x + 1.0) / 2.0)
+
+    def exact(self, x, t):
+        return self._s(x).prod(axis=1)
+
+    def exact_gradient(self, x, t):
+        s = self._s(x)
+        c = np.cos(np.pi * (x + 1.0) / 2.0) * np.pi / 2.0
+        return np.stack([c[:, 0] * s[:, 1] * s[:, 2], s[:, 0] * c[:, 1] * s[:, 2], s[:, 0] * s[:, 1] * c[:, 2]], axis=1)
+
+    def source(self, x, t):
+        return 0.75 * np.pi ** 2 * self.exact(x, t)
+
+
+class SteadyPeak(Problem):
+    """The steady problem -Laplace u = f on [-1, 1]^3 with u = (1 - x^2)(1 - y^2)(1 - z^2) e^(2x)
+    (off-centre, skewed, polynomial times exponential; u = 0 on the boundary): a second check of
+    the space constant on a solution of another shape."""
+
+    name = "steady-peak"
+    has_exact = True
+
+    def exact(self, x, t):
+        return (1 - x[:, 0] ** 2) * (1 - x[:, 1] ** 2) * (1 - x[:, 2] ** 2) * np.exp(2 * x[:, 0])
+
+    def exact_gradient(self, x, t):
+        a, b, c = 1 - x[:, 0] ** 2, 1 - x[:, 1] ** 2, 1 - x[:, 2] ** 2
+        e = np.exp(2 * x[:, 0])
+        return np.stack([2 * (a - x[:, 0]) * e * b * c, -2 * x[:, 1] * a * e * c, -2 * x[:, 2] * a * e * b], axis=1)
+
+    def source(self, x, t):
+        a, b, c = 1 - x[:, 0] ** 2, 1 - x[:, 1] ** 2, 1 - x[:, 2] ** 2
+        e = np.exp(2 * x[:, 0])
+        # (a e)'' = (4 a - 8 x - 2) e
+        return -((4 * a - 8 * x[:, 0] - 2) * e * b * c - 2 * a * e * c - 2 * a * e * b)
+
+
 class MovingSource(Problem):
     """f = A exp(-|x - c(t)|^2 / s^2), c(t) = c0 + R (cos(w t) e1 + sin(w t) e2), u = 0 on the
     boundary and at t = 0 (the paper's problem). ``axis`` is the circle's normal (e1, e2 span the
