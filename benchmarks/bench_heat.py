@@ -78,7 +78,7 @@ def uniform_runs(ns, T, lo, hi, unit):
         e2 = max(s["error_l2"] for s in run.steps)
         e1 = max(s["error_h1"] for s in run.steps)
         st = sum(s["nodes"] for s in run.steps)
-        rows.append((n, len(m.tets), len(run.steps), e2, e1, st))
+        rows.append((n, len(m.tets), len(run.steps), e2, e1, st, max(s["error_l2_interval"] for s in run.steps)))
         print(f"uniform n={n}: {len(m.tets)} tets, {len(run.steps)} steps, Linf(L2) {e2:.4g}, Linf(H1) {e1:.4g}, "
               f"space-time dofs {st}, {time.perf_counter() - t0:.1f} s", flush=True)
     return rows
@@ -115,6 +115,14 @@ def bench_manufactured(box_t_end, box_tol, box_c, out):
     how = "interpolated" if uni[2][3] <= err <= uni[1][3] else "extrapolated"
     print(f"uniform space-time dofs at error {err:.4g}: {st_uniform:.4g} ({how}, slope {slope:.3f}); "
           f"adaptive / uniform = {ratio:.3g}")
+    # The same comparison in the norm the estimate bounds (the dG(0) solution's error over
+    # whole steps), for information: the target's norm is the one above.
+    err_i = max(s["error_l2_interval"] for s in run.steps)
+    li = np.log([r[6] for r in uni])
+    slope_i = (ls[2] - ls[1]) / (li[2] - li[1])
+    st_uniform_i = float(np.exp(ls[2] + slope_i * (np.log(err_i) - li[2])))
+    print(f"in the dG(0) L-infinity(L2) norm (over whole steps): adaptive error {err_i:.4g}, uniform space-time dofs "
+          f"there {st_uniform_i:.4g}; adaptive / uniform = {st_adapt / st_uniform_i:.3g}")
     if out:
         (Path(out) / "box_steps.json").write_text(json.dumps(run.steps))
     return rates[-1], eff, ratio
