@@ -3,10 +3,11 @@ mesh and of nefertiti's default mesh. Meshes with `meccano mesh`, runs the T-spl
 process, prints a table per model and, last, the bunny's key=value lines.
 
 usage: python benchmarks/bench_tspline.py [--workdir DIR] [--fit interpolate|least-squares|faired]
-                                         [--quality-target SJ]
+                                         [--quality-target SJ] [--quality-steps N]
 
-Each model runs with every fit; the last lines are the bunny's with --fit (default interpolate),
-with the quality optimisation if --quality-target is given (only on that fit).
+Each model runs with every fit; the last lines are the bunny's with --fit (default interpolate)
+and the default quality optimisation (what `meccano tspline MESH` does; --quality-target 0: off).
+The other fits run without the quality optimisation, for comparison.
 """
 from __future__ import annotations
 
@@ -79,13 +80,16 @@ def table(name, fit, tets, rep, wall):
 def main():
     import meshio
     import meccano
-    from meccano.tspline import FITS
+    from meccano.tspline import FITS, QUALITY_STEPS, QUALITY_TARGET
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--workdir", default=None)
     ap.add_argument("--fit", choices=FITS, default="interpolate", help="the fit whose bunny figures end the output")
-    ap.add_argument("--quality-target", type=float, default=0.0,
-                    help="the quality optimisation's centre scaled Jacobian target for the last fit of each model (0: off)")
+    ap.add_argument("--quality-target", type=float, default=QUALITY_TARGET,
+                    help=f"the quality optimisation's centre scaled Jacobian target for the last fit of each model "
+                         f"(default {QUALITY_TARGET:g}, the library's; 0: off)")
+    ap.add_argument("--quality-steps", type=int, default=QUALITY_STEPS,
+                    help=f"its Gauss-Newton steps at most (default {QUALITY_STEPS})")
     args = ap.parse_args()
     workdir = args.workdir or tempfile.mkdtemp(prefix="bench_tspline_")
     reps = {}
@@ -96,13 +100,13 @@ def main():
         for fit in [f for f in FITS if f != args.fit] + [args.fit]:
             t = time.perf_counter()
             q = args.quality_target if fit == args.fit else 0.0
-            res = meccano.tspline(path, fit=fit, quality_target=q)
+            res = meccano.tspline(path, fit=fit, quality_target=q, quality_steps=args.quality_steps)
             wall = time.perf_counter() - t
             rep = res.report
             reps[name] = (rep, wall)
-            table(name, fit + (f", --quality-target {q}" if q else ""), tets, rep, wall)
+            table(name, fit + (f", --quality-target {q:g}" if q else ", --quality-target 0"), tets, rep, wall)
         print(f"  the volume map phi itself: {volume_map_sj_below(path, res):.2f}% of the element centres have scaled Jacobian below 0.5")
-    print(f"bunny, --fit {args.fit}" + (f", --quality-target {args.quality_target}" if args.quality_target else "") + ":")
+    print(f"bunny, --fit {args.fit}, --quality-target {args.quality_target:g}, --quality-steps {args.quality_steps}:")
     print(f"tspline_s={rep['times']['tspline']:.3f}")
     print(f"cells={rep['bezier_elements']}")
     print(f"control_points={rep['control_points']}")

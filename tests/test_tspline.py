@@ -165,7 +165,7 @@ def test_quality_optimisation_lifts_the_scaled_jacobian_within_the_fit_tolerance
     P, T = kuhn_cube(3)
     Xc, Pm = curved_map_with_moved_nodes(P)
     tol = (0.02, 0.005)
-    base = meccano.tspline(Xc, parametric=Pm, tets=T, fit_tolerance=tol)
+    base = meccano.tspline(Xc, parametric=Pm, tets=T, fit_tolerance=tol, quality_target=0)
     # A target above most elements' scaled Jacobian, so that the optimisation has work to do.
     opt = meccano.tspline(Xc, parametric=Pm, tets=T, fit_tolerance=tol, quality_target=0.95)
     sj0, sj1 = base.data["sj_centre"], opt.data["sj_centre"]
@@ -175,6 +175,8 @@ def test_quality_optimisation_lifts_the_scaled_jacobian_within_the_fit_tolerance
     assert rep["negative_cells"] == 0 and rep["fit_max_rel"] <= tol[0] and rep["fit_rms_rel"] <= tol[1]
     with pytest.raises(TSplineInputError, match="quality_target"):
         meccano.tspline(Xc, parametric=Pm, tets=T, quality_target=1.5)
+    with pytest.raises(TSplineInputError, match="quality_steps"):
+        meccano.tspline(Xc, parametric=Pm, tets=T, quality_steps=-1)
 
 
 @pytest.fixture(scope="module")
@@ -188,9 +190,11 @@ def spot(tmp_path_factory):
     return path, meccano.tspline(path)
 
 
-def test_jacobian_is_positive_at_every_gauss_point_after_repair(spot):
+def test_default_tspline_has_positive_jacobian_at_every_gauss_point_and_fits_within_tolerance(spot):
     path, r = spot
     rep = r.report
+    # The default runs the quality optimisation.
+    assert rep["quality"]["steps"] > 0
     assert rep["negative_cells"] == 0
     assert rep["cells"] < rep["bezier_elements"] + 1 and rep["control_points"] >= rep["anchors"]
     # An independent check of the export: det J by central differences at the 4^3 Gauss points
@@ -208,8 +212,23 @@ def test_jacobian_is_positive_at_every_gauss_point_after_repair(spot):
         cols.append(evaluate_bezier(cp, w, loc + e) - evaluate_bezier(cp, w, loc - e))
     det = np.linalg.det(np.stack(cols, -1))
     assert (det.min(axis=1) > 0).all()
-    # Fit at the mesh nodes, as reported.
-    assert rep["fit_max_rel"] < 0.05 and rep["fit_rms_rel"] < 0.005
+    # Fit at the mesh nodes within the default tolerance (max 1 %, RMS 0.1 % of the diagonal), the
+    # errors recomputed here from the export: each node evaluated in the element holding it.
+    assert rep["fit_max_rel"] <= 0.01 and rep["fit_rms_rel"] <= 0.001
+    import meshio
+
+    m = meshio.read(path)
+    U = np.asarray(m.point_data["parametric"], float)[:, :3]
+    pb = d["param_box"]
+    rng = np.random.default_rng(5)
+    nodes = rng.choice(len(U), 400, replace=False)
+    inside = np.all((U[nodes, None, :] >= pb[None, :, :3] - 1e-12) & (U[nodes, None, :] <= pb[None, :, 3:] + 1e-12), -1)
+    elem = inside.argmax(1)
+    loc = (U[nodes] - pb[elem, :3]) / (pb[elem, 3:] - pb[elem, :3])
+    y = evaluate_bezier(r.control_points[elem], r.weights[elem], loc[:, None, :])[:, 0]
+    err = np.linalg.norm(y - m.points[nodes], axis=1)
+    assert err.max() <= 0.01 * rep["diagonal"] * (1 + 1e-9)
+    np.testing.assert_allclose(err, r.data["node_errors"][nodes], atol=1e-9 * rep["diagonal"])
 
 
 def test_bezier_extraction_reproduces_the_tspline_on_an_adaptive_tmesh(spot):

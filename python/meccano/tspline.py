@@ -70,20 +70,24 @@ def read_meccano_mesh(path):
 
 
 FITS = ("interpolate", "least-squares", "faired")
+# The quality optimisation's defaults (the Rust core's): centre scaled Jacobian target, Gauss-Newton steps.
+QUALITY_TARGET = float(_core.TSPLINE_QUALITY_TARGET)
+QUALITY_STEPS = int(_core.TSPLINE_QUALITY_STEPS)
 
 
 def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, max_rounds=None,
             repair_below: float = 0.0, optimise_rounds: int = 10, fit: str = "interpolate",
             refine_fit: float = 0.0, fairing: float = 0.0, fit_tolerance=(0.01, 0.001),
-            quality_target: float = 0.0, quality_steps: int = 30) -> TSplineResult:
+            quality_target: float = QUALITY_TARGET, quality_steps: int = QUALITY_STEPS) -> TSplineResult:
     """The T-spline of a meccano mesh.
 
     mesh_or_path: a file written by ``meccano mesh`` (any meshio format with the 'parametric'
     point data), a :class:`meccano.MeshResult`, or the physical points (#P by 3) with
     ``parametric`` (#P by 3) and ``tets`` (#T by 4) given.
     repair: refine leaves whose elements have det J <= 0 at a Gauss point (at most
-    ``max_rounds`` rounds, default 1, or 0 with the quality optimisation; also those with centre scaled Jacobian below ``repair_below``), then
-    optimise control points (at most ``optimise_rounds`` rounds) where refinement stops helping.
+    ``max_rounds`` rounds, default 0 with the quality optimisation, 1 without; also those with
+    centre scaled Jacobian below ``repair_below``), then optimise control points (at most
+    ``optimise_rounds`` rounds) where refinement and the quality optimisation leave negative elements.
     fit: "interpolate" (phi at each function's Greville point, the paper), "least-squares"
     (the interpolation rows and one row per mesh node, solved by LSMR from the interpolant, so the
     squared error summed over the nodes is at most the interpolant's) or
@@ -91,10 +95,11 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     squared error, plus ``fairing`` times the thin-plate energy of the control net; with
     ``fairing=0`` the largest weight whose node errors stay within ``fit_tolerance`` = (max, RMS)
     as fractions of the solid's bounding-box diagonal, found by a search).
-    quality_target: with a value in (0, 1), optimise the control points after the fit and the
-    refinement (at most ``quality_steps`` Gauss-Newton steps) so that every element's centre
-    scaled Jacobian rises towards it, with every Gauss point's above 0.05 and the node errors
-    within ``fit_tolerance`` (docs/parts/tspline.md); 0: off.
+    quality_target: the quality optimisation, on by default (target 0.55, 14 steps): after the
+    fit and any refinement, at most ``quality_steps`` Gauss-Newton steps on the control points
+    lift every element's centre scaled Jacobian towards ``quality_target`` (in (0, 1)), with
+    every Gauss point's above 0.05 and the node errors within ``fit_tolerance``
+    (docs/parts/tspline.md); 0 switches it off (the paper's interpolant and repair alone).
     refine_fit: in the same rounds, also refine the leaves around mesh nodes whose fit error
     exceeds this fraction of the solid's bounding-box diagonal (0: off).
     Raises :class:`TSplineInputError` for a mesh without parametric coordinates and
@@ -111,7 +116,7 @@ def tspline(mesh_or_path, parametric=None, tets=None, *, repair: bool = True, ma
     for name, v in (("max_rounds", max_rounds), ("optimise_rounds", optimise_rounds)):
         if int(v) != v or v < 0:
             raise TSplineInputError(f"{name} must be a whole number >= 0, got {v!r}")
-    if int(quality_steps) != quality_steps or quality_steps < 0:
+    if isinstance(quality_steps, bool) or int(quality_steps) != quality_steps or quality_steps < 0:
         raise TSplineInputError(f"quality_steps must be a whole number >= 0, got {quality_steps!r}")
     if not (np.isfinite(quality_target) and 0 <= quality_target < 1):
         raise TSplineInputError(f"quality_target must be in [0, 1) (0: off), got {quality_target!r}")

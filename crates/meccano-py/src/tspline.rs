@@ -1,7 +1,7 @@
 //! Bindings of `meccano_core::tspline` (the T-spline of a meccano mesh).
 
 use crate::convert::{core_err, indices, points};
-use meccano_core::tspline::repair::{tspline_of_mesh, Fit, Options};
+use meccano_core::tspline::repair::{tspline_of_mesh, Fit, Options, QUALITY_STEPS, QUALITY_TARGET};
 use meccano_core::tspline::MeccanoVolume;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -17,7 +17,7 @@ use pyo3::types::PyDict;
 /// anchor_control #A x 3), the leaves (leaf_box, leaf_level), the fit error at each node and
 /// the statistics.
 #[pyfunction(name = "tspline_of_mesh")]
-#[pyo3(signature = (parametric, points_, tets, repair=true, max_rounds=1, repair_below=0.0, optimise_rounds=10, fit="interpolate", refine_fit=0.0, fairing=0.0, fit_tolerance=(0.01, 0.001), quality_target=0.0, quality_steps=30))]
+#[pyo3(signature = (parametric, points_, tets, repair=true, max_rounds=0, repair_below=0.0, optimise_rounds=10, fit="interpolate", refine_fit=0.0, fairing=0.0, fit_tolerance=(0.01, 0.001), quality_target=QUALITY_TARGET, quality_steps=QUALITY_STEPS))]
 #[allow(clippy::too_many_arguments)]
 fn tspline_of_mesh_py<'py>(
     py: Python<'py>,
@@ -139,5 +139,8 @@ fn tspline_of_mesh_py<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tspline_of_mesh_py, m)?)?;
+    // The quality optimisation's defaults, for the Python signature and the CLI.
+    m.add("TSPLINE_QUALITY_TARGET", QUALITY_TARGET)?;
+    m.add("TSPLINE_QUALITY_STEPS", QUALITY_STEPS)?;
     Ok(())
 }

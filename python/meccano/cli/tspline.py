@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from ..io import atomic_output
-from ..tspline import tspline, write_bezier_vtu, write_npz
+from ..tspline import QUALITY_STEPS, QUALITY_TARGET, tspline, write_bezier_vtu, write_npz
 
 
 def add_parser(sub):
@@ -23,7 +23,7 @@ def add_parser(sub):
     p.add_argument("--png", metavar="PREFIX", help="write PREFIX_tmesh.png, PREFIX_surface.png, PREFIX_jacobian.png")
     p.add_argument("--no-repair", action="store_true", help="no refinement or optimisation of negative cells")
     p.add_argument("--max-rounds", type=int, default=None,
-                   help="refinement rounds at most (default 1, or 0 with --quality-target)")
+                   help="refinement rounds at most (default 0, or 1 with --no-quality)")
     p.add_argument("--repair-below", type=float, default=0.0, metavar="SJ",
                    help="also refine cells whose centre scaled Jacobian is below SJ (default 0: only non-positive)")
     p.add_argument("--fit", choices=("interpolate", "least-squares", "faired"), default="interpolate",
@@ -34,14 +34,20 @@ def add_parser(sub):
                    help="--fit faired: the fairing energy's weight (default 0: the largest that keeps the node errors "
                         "within --fit-tolerance)")
     p.add_argument("--fit-tolerance", type=float, nargs=2, default=(0.01, 0.001), metavar=("MAX", "RMS"),
-                   help="--fit faired: bounds on the node error as fractions of the solid's diagonal (default 0.01 0.001)")
+                   help="the quality optimisation's and --fit faired's bounds on the node error as fractions of the "
+                        "solid's diagonal (default 0.01 0.001)")
     p.add_argument("--refine-fit", type=float, default=0.0, metavar="REL",
                    help="also refine cells around mesh nodes whose fit error exceeds REL times the solid's diagonal, "
                         "in the same rounds (default 0: off)")
-    p.add_argument("--quality-target", type=float, default=0.0, metavar="SJ",
-                   help="optimise the control points to lift every element's centre scaled Jacobian towards SJ "
-                        "(e.g. 0.55) with the node errors within --fit-tolerance (default 0: off; slow)")
-    p.add_argument("--quality-steps", type=int, default=30, help="--quality-target: Gauss-Newton steps at most (default 30)")
+    p.add_argument("--quality-target", type=float, default=QUALITY_TARGET, metavar="SJ",
+                   help="the quality optimisation of the control points (on by default): lift every element's centre "
+                        "scaled Jacobian towards SJ, in (0, 1), with the node errors within --fit-tolerance "
+                        f"(default {QUALITY_TARGET:g})")
+    p.add_argument("--quality-steps", type=int, default=QUALITY_STEPS,
+                   help=f"the quality optimisation's Gauss-Newton steps at most (default {QUALITY_STEPS})")
+    p.add_argument("--no-quality", action="store_true",
+                   help="no quality optimisation: the interpolant and the paper's repair alone (faster; on the bunny "
+                        "about 8.5 %% of the elements below 0.5 and the fit outside --fit-tolerance)")
     p.set_defaults(run=run)
 
 
@@ -57,7 +63,7 @@ def run(args) -> int:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
     res = tspline(args.mesh, repair=not args.no_repair, max_rounds=args.max_rounds, repair_below=args.repair_below,
                   fit=args.fit, refine_fit=args.refine_fit, fairing=args.fairing, fit_tolerance=tuple(args.fit_tolerance),
-                  quality_target=args.quality_target, quality_steps=args.quality_steps)
+                  quality_target=0.0 if args.no_quality else args.quality_target, quality_steps=args.quality_steps)
     rep = res.report
     write_bezier_vtu(args.output, res)
     if args.npz:

@@ -143,15 +143,17 @@ pub fn extract(tm: &TMesh, leaves: &[usize], knots: &[KnotVectors], leaf_funcs: 
                     for i in 0..n[0] {
                         let elo = [cuts[0][i], cuts[1][j], cuts[2][k]];
                         let ehi = [cuts[0][i + 1], cuts[1][j + 1], cuts[2][k + 1]];
-                        let mut ef = Vec::with_capacity(funcs.len());
-                        let mut rows = Vec::with_capacity(funcs.len());
+                        let mut fr: Vec<(u32, [[f64; 4]; 3])> = Vec::with_capacity(funcs.len());
                         for (f, &a) in funcs.iter().enumerate() {
                             let r = &rows1d[f * stride..(f + 1) * stride];
                             if let (Some(cu), Some(cv), Some(cw)) = (r[off[0] + i], r[off[1] + j], r[off[2] + k]) {
-                                ef.push(a);
-                                rows.push([cu, cv, cw]);
+                                fr.push((a, [cu, cv, cw]));
                             }
                         }
+                        // Equal w- and v-rows adjacent, for the factorised sum (`extraction_sum`).
+                        let bits = |c: &[f64; 4]| c.map(f64::to_bits);
+                        fr.sort_by(|x, y| (bits(&x.1[2]), bits(&x.1[1]), x.0).cmp(&(bits(&y.1[2]), bits(&y.1[1]), y.0)));
+                        let (ef, rows) = fr.into_iter().unzip();
                         out.push(Element { leaf: l as u32, lo: elo, hi: ehi, funcs: ef, rows });
                     }
                 }
@@ -168,27 +170,66 @@ pub struct BezierCell {
     pub weights: [f64; 64],
 }
 
-/// The Bezier points and weights of an element for control points `control` (one per anchor).
-pub fn bezier_cell(e: &Element, control: &[Point3]) -> BezierCell {
-    // Homogeneous (w P, w) in one 4-vector per Bezier point, so the inner update vectorises.
+/// The sum over an element's functions of their extraction rows times one 4-vector each,
+/// sum_r C_rk v_r for k < 64 (`value` None: the function is left out). The functions are
+/// sorted by their w- and v-rows at extraction, so the sum is factorised: per run of equal
+/// (v, w) rows one u-contraction, per run of equal w rows one v-contraction (on a uniform
+/// region 4 distinct rows per axis: a quarter of the products of the plain sum).
+pub fn extraction_sum(e: &Element, value: impl Fn(u32) -> Option<[f64; 4]>) -> [[f64; 4]; 64] {
     let mut hp = [[0.0f64; 4]; 64];
-    for (r, &a) in e.funcs.iter().enumerate() {
-        let p = control[a as usize];
-        let p4 = [p[0], p[1], p[2], 1.0];
-        let [cu, cv, cw] = e.rows[r];
-        for k in 0..4 {
-            for j in 0..4 {
-                let f = cv[j] * cw[k];
-                for i in 0..4 {
-                    let c = cu[i] * f;
-                    let h = &mut hp[i + 4 * j + 16 * k];
+    let n = e.funcs.len();
+    let mut r = 0;
+    while r < n {
+        let cw = e.rows[r][2];
+        let mut g = [[0.0f64; 4]; 16];
+        let mut any_w = false;
+        while r < n && e.rows[r][2] == cw {
+            let cv = e.rows[r][1];
+            let mut h = [[0.0f64; 4]; 4];
+            let mut any_v = false;
+            while r < n && e.rows[r][2] == cw && e.rows[r][1] == cv {
+                if let Some(p) = value(e.funcs[r]) {
+                    let cu = e.rows[r][0];
+                    for i in 0..4 {
+                        for q in 0..4 {
+                            h[i][q] += cu[i] * p[q];
+                        }
+                    }
+                    any_v = true;
+                }
+                r += 1;
+            }
+            if any_v {
+                for j in 0..4 {
+                    for i in 0..4 {
+                        for q in 0..4 {
+                            g[i + 4 * j][q] += cv[j] * h[i][q];
+                        }
+                    }
+                }
+                any_w = true;
+            }
+        }
+        if any_w {
+            for k in 0..4 {
+                for ij in 0..16 {
                     for q in 0..4 {
-                        h[q] += c * p4[q];
+                        hp[ij + 16 * k][q] += cw[k] * g[ij][q];
                     }
                 }
             }
         }
     }
+    hp
+}
+
+/// The Bezier points and weights of an element for control points `control` (one per anchor).
+pub fn bezier_cell(e: &Element, control: &[Point3]) -> BezierCell {
+    // Homogeneous (w P, w) in one 4-vector per Bezier point.
+    let hp = extraction_sum(e, |a| {
+        let p = control[a as usize];
+        Some([p[0], p[1], p[2], 1.0])
+    });
     let points = std::array::from_fn(|k| [hp[k][0] / hp[k][3], hp[k][1] / hp[k][3], hp[k][2] / hp[k][3]]);
     BezierCell { points, weights: std::array::from_fn(|k| hp[k][3]) }
 }
@@ -230,7 +271,7 @@ impl BezierCell {
 impl BezierCell {
     /// Derivatives along the local coordinates at the tensor grid of points t[a] x t[b] x t[c]
     /// (sum factorisation of the homogeneous form), in order a + 4 b + 16 c.
-    pub fn grid_derivatives(&self, t: &[f64; 4]) -> Vec<[Point3; 3]> {
+    pub fn grid_derivatives(&self, t: &[f64; 4]) -> [[Point3; 3]; 64] {
         let b = t.map(bernstein);
         let db = t.map(bernstein_d);
         // Homogeneous coefficients h[n] = (w Q, w).
@@ -266,7 +307,7 @@ impl BezierCell {
                 }
             }
         }
-        let mut out = Vec::with_capacity(64);
+        let mut out = [[[0.0; 3]; 3]; 64];
         for cc in 0..4 {
             for ab in 0..16 {
                 // value, d/ds, d/dt, d/dr of the homogeneous form.
@@ -281,7 +322,7 @@ impl BezierCell {
                 }
                 let w = f[0][3];
                 let x = [f[0][0] / w, f[0][1] / w, f[0][2] / w];
-                out.push(std::array::from_fn(|d| std::array::from_fn(|e| (f[d + 1][e] - x[e] * f[d + 1][3]) / w)));
+                out[ab + 16 * cc] = std::array::from_fn(|d| std::array::from_fn(|e| (f[d + 1][e] - x[e] * f[d + 1][3]) / w));
             }
         }
         out

@@ -23,12 +23,20 @@ pub fn det_and_scaled(dx: &[Point3; 3]) -> (f64, f64) {
 }
 
 /// Per element: the scaled Jacobian at the centre, the smallest scaled Jacobian and the
-/// smallest determinant (along the element's local coordinates) over the Gauss points.
+/// smallest determinant (along the element's local coordinates) over the Gauss points, and the
+/// Gauss point (index a + 4 b + 16 c of GAUSS4[a], GAUSS4[b], GAUSS4[c]) with the smallest
+/// scaled Jacobian.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellJacobian {
     pub sj_centre: f64,
     pub sj_min: f64,
     pub det_min: f64,
+    pub worst_gauss: u8,
+}
+
+/// Local coordinates of Gauss point k (index as in [`CellJacobian::worst_gauss`]).
+pub fn gauss_point(k: usize) -> [f64; 3] {
+    [GAUSS4[k % 4], GAUSS4[(k / 4) % 4], GAUSS4[k / 16]]
 }
 
 pub fn cell_jacobian(c: &BezierCell) -> CellJacobian {
@@ -36,12 +44,16 @@ pub fn cell_jacobian(c: &BezierCell) -> CellJacobian {
     let (_, sj_centre) = det_and_scaled(&d);
     let mut sj_min = f64::INFINITY;
     let mut det_min = f64::INFINITY;
-    for d in c.grid_derivatives(&GAUSS4) {
-        let (det, sj) = det_and_scaled(&d);
-        sj_min = sj_min.min(sj);
+    let mut worst_gauss = 0;
+    for (k, d) in c.grid_derivatives(&GAUSS4).iter().enumerate() {
+        let (det, sj) = det_and_scaled(d);
+        if sj < sj_min {
+            sj_min = sj;
+            worst_gauss = k as u8;
+        }
         det_min = det_min.min(det);
     }
-    CellJacobian { sj_centre, sj_min, det_min }
+    CellJacobian { sj_centre, sj_min, det_min, worst_gauss }
 }
 
 pub fn all_cell_jacobians(cells: &[BezierCell]) -> Vec<CellJacobian> {

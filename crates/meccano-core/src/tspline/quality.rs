@@ -5,25 +5,26 @@
 //! Jacobian columns c_d = sum_a P_a dR_a/dx_d are linear in P and the scaled Jacobian
 //! SJ = det[c_0 c_1 c_2] / (|c_0| |c_1| |c_2|) has the gradient
 //!   dSJ/dc_d = (c_{d+1} x c_{d+2}) / (|c_0| |c_1| |c_2|) - SJ c_d / |c_d|^2.
-//! The objective is the mean squared node error (relative to the solid's diagonal) plus mu
-//! times the mean over the elements of the squared shortfalls max(0, target - SJ(centre))^2 and
+//! The objective is the mean squared node error (relative to the solid's diagonal, with a
+//! smooth penalty on the excess over 0.8 of the max tolerance) plus mu times the mean over the
+//! elements of the squared shortfalls max(0, target - SJ(centre))^2 and
 //! max(0, floor - SJ(worst Gauss point))^2. Each Gauss-Newton step linearises the shortfalls and
-//! solves the stacked rows (node errors, shortfalls, a light damping) for the step of the
-//! control points of the short elements' functions by LSMR, then halves the step until the
-//! objective falls. mu doubles while the node errors are within the tolerance and halves when
-//! they leave it; the best state that is within the tolerance and has no element with
-//! det J <= 0 at a Gauss point is kept (ranked by the elements below `target`'s bound, then by
-//! the node error).
+//! solves the stacked rows (node errors, shortfalls, a Levenberg-Marquardt damping) for the step
+//! of the control points of the short elements' functions by LSMR, then halves the step until
+//! the objective falls. The Bezier weights do not depend on the control points, so a trial
+//! step's Bezier points are Q + alpha dQ, dQ extracted once per step from the moved functions
+//! only. mu doubles while the node errors are within the tolerance and halves when they leave
+//! it; the best state that is within the tolerance and has no element with det J <= 0 at a
+//! Gauss point is kept (ranked by the elements below `target`'s bound, then by the node error).
 
-use super::bezier::{bernstein, bernstein_d, bezier_cell, BezierCell, Element};
+use super::bezier::{bernstein, bernstein_d, bezier_cell, extraction_sum, BezierCell, Element};
 use super::fit::{lsmr_solve, max_and_rms, node_residuals, Rows};
-use super::jacobian::{cell_jacobian, det_and_scaled, CellJacobian, GAUSS4};
+use super::jacobian::{cell_jacobian, det_and_scaled, gauss_point, CellJacobian, GAUSS4};
 use super::TSpline;
 use crate::error::Result;
 use crate::geometry::{cross, dot, norm, Point3};
 use faer::sparse::Triplet;
 use rayon::prelude::*;
-use std::collections::HashMap;
 
 /// What the optimisation aims at.
 #[derive(Clone, Debug)]
@@ -100,23 +101,10 @@ pub fn sj_gradient(el: &Element, control: &[Point3], s: [f64; 3]) -> (f64, Vec<P
     (sj, grad)
 }
 
-/// The Gauss point (local coordinates) with the smallest scaled Jacobian of a cell.
-fn worst_gauss_point(c: &BezierCell) -> [f64; 3] {
-    let d = c.grid_derivatives(&GAUSS4);
-    let k = (0..64).min_by(|&x, &y| det_and_scaled(&d[x]).1.total_cmp(&det_and_scaled(&d[y]).1)).unwrap();
-    [GAUSS4[k % 4], GAUSS4[(k / 4) % 4], GAUSS4[k / 16]]
-}
-
 /// The Gauss points (local coordinates) of a cell whose scaled Jacobian is below `floor`.
 fn gauss_points_below(c: &BezierCell, floor: f64) -> Vec<[f64; 3]> {
     let d = c.grid_derivatives(&GAUSS4);
-    (0..64).filter(|&k| det_and_scaled(&d[k]).1 < floor).map(|k| [GAUSS4[k % 4], GAUSS4[(k / 4) % 4], GAUSS4[k / 16]]).collect()
-}
-
-struct State {
-    control: Vec<Point3>,
-    cells: Vec<BezierCell>,
-    jac: Vec<CellJacobian>,
+    (0..64).filter(|&k| det_and_scaled(&d[k]).1 < floor).map(gauss_point).collect()
 }
 
 /// Max and RMS of the node errors, relative to the diagonal.
@@ -125,29 +113,39 @@ fn fit_errors(res: &[Point3], diagonal: f64) -> (f64, f64) {
     (max / diagonal, rms / diagonal)
 }
 
-/// The objective at a state: mean squared relative node error (nodes over 0.8 of the max
-/// tolerance weigh `BOOST` times) plus mu times the mean squared shortfalls.
+/// The objective at a state: mean squared relative node error, plus `BOOST` times the squared
+/// excess of each node's error over 0.8 of the max tolerance (a soft bound on the max, smooth
+/// so that a step is not rejected for a node crossing it), plus mu times the mean squared
+/// shortfalls.
 fn objective(res: &[Point3], jac: &[CellJacobian], q: &Quality, diagonal: f64, mu: f64) -> f64 {
-    let tmax = 0.8 * q.fit_tolerance.0 * diagonal;
-    let fit: f64 = res.iter().map(|r| dot(*r, *r) * if norm(*r) > tmax { BOOST } else { 1.0 }).sum::<f64>() / (res.len().max(1) as f64 * diagonal * diagonal);
+    let soft = SOFT_MAX * q.fit_tolerance.0 * diagonal;
+    let fit: f64 = res.iter().map(|r| dot(*r, *r) + BOOST * (norm(*r) - soft).max(0.0).powi(2)).sum::<f64>() / (res.len().max(1) as f64 * diagonal * diagonal);
     let short: f64 = jac.iter().map(|j| (q.target - j.sj_centre).max(0.0).powi(2) + if j.det_min > 0.0 { GAUSS_WEIGHT } else { NEGATIVE_WEIGHT } * (q.floor - j.sj_min).max(0.0).powi(2)).sum::<f64>() / jac.len().max(1) as f64;
     fit + mu * short
 }
 
-/// Weight of the node rows whose error is over 0.8 of the max tolerance (a soft bound on the max).
+/// The soft bound on a node's error, as a fraction of the max tolerance, and the weight of the
+/// excess over it.
+const SOFT_MAX: f64 = 0.8;
 const BOOST: f64 = 100.0;
 /// Weight of the Gauss-point shortfall against the centre's (det J > 0 matters most).
 const GAUSS_WEIGHT: f64 = 10.0;
 /// And that of an inverted element's Gauss points.
 const NEGATIVE_WEIGHT: f64 = 100.0;
-/// The damping of the step, against a node row's weight.
-const DAMPING: f64 = 1e-3;
-/// LSMR's tolerance and cap per step (a Gauss-Newton step need not be solved exactly).
+/// The Levenberg-Marquardt damping of the step, against a node row's weight: the first, the
+/// least (a full step divides it by 10) and the most (a rejected step multiplies it by 10; past
+/// this the optimisation stops).
+const DAMPING: f64 = 1e-1;
+const DAMPING_MIN: f64 = 1e-3;
+const DAMPING_MAX: f64 = 1e2;
+/// LSMR's tolerance and cap per step (a Gauss-Newton step need not be solved exactly; on the
+/// bunny 30 iterations make the same progress per step as 100, measured).
 const LSMR_TOL: f64 = 1e-2;
-const LSMR_ITERS: usize = 100;
+const LSMR_ITERS: usize = 30;
 /// The first penalty weight (the mean squared shortfall is ~1e-3 on a poor spline, the node
-/// error's square ~1e-6 at the tolerance: mu 1e-4 lets both count).
-const MU0: f64 = 1e-4;
+/// error's square ~1e-6 at the tolerance). Starting at 1e-2 rather than 1e-4 halves the steps
+/// the bunny needs (the fit is then brought back within the tolerance by the schedule).
+const MU0: f64 = 1e-2;
 
 /// Optimises `ts.control` (see the module doc); `cells` and `jac` follow. `node_rows` are the
 /// collocation rows at the mesh nodes, `nodes_x` their physical positions.
@@ -176,12 +174,19 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
     let mut res = node_residuals(node_rows, &ts.control, nodes_x);
     // The best state within the tolerance: (elements below the bound, RMS error, state).
     let rank = |j: &[CellJacobian], res: &[Point3]| (count_below(j), fit_errors(res, diagonal).1);
-    let mut best: Option<((usize, f64), State, f64)> =
-        feasible(jac, &res).then(|| (rank(jac, &res), State { control: ts.control.clone(), cells: cells.clone(), jac: jac.clone() }, 0.0));
+    let mut best: Option<((usize, f64), Vec<Point3>, f64)> =
+        feasible(jac, &res).then(|| (rank(jac, &res), ts.control.clone(), 0.0));
+    // The last accepted step length, and whether it was the line search's first trial.
+    let mut last_alpha = 1.0f64;
+    let mut first_try = true;
     let mut mu = MU0;
     let mut damping = DAMPING;
+    // Each step's change of the touched elements' Bezier points (the buffer kept across steps).
+    let mut deltas: Vec<[Point3; 64]> = Vec::new();
+    // Elements whose control points moved in some step.
+    let mut dirty = vec![false; ne];
     let nn = nodes_x.len().max(1) as f64;
-    let tmax = 0.8 * q.fit_tolerance.0 * diagonal;
+    let soft = SOFT_MAX * q.fit_tolerance.0 * diagonal;
     for _ in 0..q.iterations {
         // The short elements and the Gauss points to lift.
         let short: Vec<(u32, [f64; 3], f64, f64)> = (0..ne)
@@ -196,46 +201,48 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
                     // An inverted element: every Gauss point below the floor, and heavier.
                     v.extend(gauss_points_below(&cells[e], q.floor).into_iter().map(|s| (e as u32, s, q.floor, NEGATIVE_WEIGHT)));
                 } else if j.sj_min < q.floor {
-                    v.push((e as u32, worst_gauss_point(&cells[e]), q.floor, GAUSS_WEIGHT));
+                    v.push((e as u32, gauss_point(j.worst_gauss as usize), q.floor, GAUSS_WEIGHT));
                 }
                 v.into_iter()
             })
             .collect();
-        if short.is_empty() && fit_errors(&res, diagonal).0 <= 0.8 * q.fit_tolerance.0 {
+        if short.is_empty() && fit_errors(&res, diagonal).0 <= SOFT_MAX * q.fit_tolerance.0 {
             break;
         }
         let grads: Vec<(f64, Vec<Point3>)> = short.par_iter().map(|&(e, s, _, _)| sj_gradient(&elements[e as usize], &ts.control, s)).collect();
-        // Unknowns: the coordinates of the short elements' functions.
-        let mut col: HashMap<u32, usize> = HashMap::new();
+        // Unknowns: the coordinates of the short elements' functions, and of the functions of
+        // the nodes whose error is over the soft bound, which the steps must lower (column of
+        // function a: col_of[a], u32::MAX if none).
+        let mut col_of = vec![u32::MAX; ts.anchors.len()];
         let mut funcs: Vec<u32> = Vec::new();
+        let mut add = |a: u32, funcs: &mut Vec<u32>| {
+            if col_of[a as usize] == u32::MAX {
+                col_of[a as usize] = funcs.len() as u32;
+                funcs.push(a);
+            }
+        };
         for &(e, ..) in &short {
             for &a in &elements[e as usize].funcs {
-                col.entry(a).or_insert_with(|| {
-                    funcs.push(a);
-                    funcs.len() - 1
-                });
+                add(a, &mut funcs);
             }
         }
-        // And those of the nodes whose error is near the max tolerance, which the steps must lower.
         for (n, e) in res.iter().enumerate() {
-            if norm(*e) > tmax {
+            if norm(*e) > soft {
                 for &(a, _) in &node_rows[n] {
-                    col.entry(a).or_insert_with(|| {
-                        funcs.push(a);
-                        funcs.len() - 1
-                    });
+                    add(a, &mut funcs);
                 }
             }
         }
+        let col = |a: u32| Some(col_of[a as usize] as usize).filter(|&c| c != u32::MAX as usize);
         let nu = 3 * funcs.len();
         let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
         let mut rhs: Vec<f64> = Vec::new();
         let ws = (mu / ne as f64).sqrt();
-        for ((&(e, _, goal, weight), (sj, g)), _) in short.iter().zip(&grads).zip(0..) {
+        for (&(e, _, goal, weight), (sj, g)) in short.iter().zip(&grads) {
             let w = ws * weight.sqrt();
             let r = rhs.len();
             for (k, &a) in elements[e as usize].funcs.iter().enumerate() {
-                let c = col[&a];
+                let c = col_of[a as usize] as usize;
                 for i in 0..3 {
                     // Unknowns in units of the diagonal.
                     trip.push(Triplet::new(r, 3 * c + i, w * g[k][i] * diagonal));
@@ -243,17 +250,31 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
             }
             rhs.push(w * (goal - sj));
         }
-        // Node rows of the nodes in the unknowns' supports.
+        // Node rows of the nodes in the unknowns' supports: the error, and the excess over the
+        // soft bound along the error's direction.
         let mut nodes: Vec<u32> = funcs.iter().flat_map(|&a| nodes_of[a as usize].iter().copied()).collect();
         nodes.sort_unstable();
         nodes.dedup();
         for &n in &nodes {
             let e = res[n as usize];
-            let w = (if norm(e) > tmax { BOOST } else { 1.0 } / nn).sqrt();
+            let len = norm(e);
+            if len > soft {
+                let w = (BOOST / nn).sqrt();
+                let r = rhs.len();
+                for &(a, v) in &node_rows[n as usize] {
+                    if let Some(c) = col(a) {
+                        for i in 0..3 {
+                            trip.push(Triplet::new(r, 3 * c + i, w * v * e[i] / len));
+                        }
+                    }
+                }
+                rhs.push(-w * (len - soft) / diagonal);
+            }
+            let w = (1.0 / nn).sqrt();
             for i in 0..3 {
                 let r = rhs.len();
                 for &(a, v) in &node_rows[n as usize] {
-                    if let Some(&c) = col.get(&a) {
+                    if let Some(c) = col(a) {
                         trip.push(Triplet::new(r, 3 * c + i, w * v));
                     }
                 }
@@ -266,74 +287,125 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
             rhs.push(0.0);
         }
         let step = lsmr_solve(rhs.len(), nu, &trip, &rhs, LSMR_TOL, LSMR_ITERS)?;
-        // Line search on the objective.
+        // The elements whose control points the step moves.
         let touched: Vec<u32> = {
             let mut t: Vec<u32> = funcs.iter().flat_map(|&a| elems_of[a as usize].iter().copied()).collect();
             t.sort_unstable();
             t.dedup();
             t
         };
+        for &e in &touched {
+            dirty[e as usize] = true;
+        }
+        // The step's change of each touched element's Bezier points: the weights do not depend
+        // on the control points, so the points are linear in them and a trial at alpha is
+        // Q + alpha dQ (no extraction per trial).
+        deltas.clear();
+        deltas.par_extend(touched.par_iter().map(|&e| {
+                let hp = extraction_sum(&elements[e as usize], |a| {
+                    col(a).map(|c| [diagonal * step[3 * c], diagonal * step[3 * c + 1], diagonal * step[3 * c + 2], 0.0])
+                });
+                let w = &cells[e as usize].weights;
+                std::array::from_fn(|k| [hp[k][0] / w[k], hp[k][1] / w[k], hp[k][2] / w[k]])
+            }));
+        let moved_cell = |e: u32, dq: &[Point3; 64], alpha: f64| -> BezierCell {
+            let mut c = cells[e as usize].clone();
+            for k in 0..64 {
+                for i in 0..3 {
+                    c.points[k][i] += alpha * dq[k][i];
+                }
+            }
+            c
+        };
+        // Line search on the objective, from the last accepted step (twice it when that was
+        // accepted at once).
         let f0 = objective(&res, jac, q, diagonal, mu);
+        let fit_before = fit_errors(&res, diagonal);
         let base = ts.control.clone();
-        let mut accepted = false;
-        for alpha in [1.0, 0.5, 0.25, 0.125] {
+        let a0 = if first_try { (2.0 * last_alpha).min(1.0) } else { last_alpha };
+        let mut accepted = None;
+        for alpha in [a0, 0.5 * a0, 0.25 * a0, 0.125 * a0] {
             let mut trial = base.clone();
             for (c, &a) in funcs.iter().enumerate() {
                 for i in 0..3 {
                     trial[a as usize][i] += alpha * diagonal * step[3 * c + i];
                 }
             }
-            let updated: Vec<(u32, BezierCell, CellJacobian)> = touched
-                .par_iter()
-                .map(|&e| {
-                    let c = bezier_cell(&elements[e as usize], &trial);
-                    let j = cell_jacobian(&c);
-                    (e, c, j)
-                })
-                .collect();
+            let updated: Vec<CellJacobian> = touched.par_iter().zip(&deltas).map(|(&e, dq)| cell_jacobian(&moved_cell(e, dq, alpha))).collect();
             let mut tjac = jac.clone();
-            for (e, _, j) in &updated {
-                tjac[*e as usize] = *j;
+            for (&e, j) in touched.iter().zip(&updated) {
+                tjac[e as usize] = *j;
             }
             let tres = node_residuals(node_rows, &trial, nodes_x);
             if objective(&tres, &tjac, q, diagonal, mu) < f0 {
                 ts.control = trial;
-                for (e, c, _) in updated {
-                    cells[e as usize] = c;
-                }
                 *jac = tjac;
                 res = tres;
-                accepted = true;
+                accepted = Some(alpha);
+                first_try = alpha == a0;
                 break;
             }
+        }
+        if let Some(alpha) = accepted {
+            for (&e, dq) in touched.iter().zip(&deltas) {
+                let c = &mut cells[e as usize];
+                for k in 0..64 {
+                    for i in 0..3 {
+                        c.points[k][i] += alpha * dq[k][i];
+                    }
+                }
+            }
+            last_alpha = alpha;
         }
         report.steps += 1;
         let (m, r) = fit_errors(&res, diagonal);
         if feasible(jac, &res) {
             let k = rank(jac, &res);
             if best.as_ref().is_none_or(|(b, ..)| k < *b) {
-                best = Some((k, State { control: ts.control.clone(), cells: cells.clone(), jac: jac.clone() }, mu));
+                best = Some((k, ts.control.clone(), mu));
             }
         }
-        if !accepted {
-            // A shorter step next time.
-            damping *= 10.0;
-            if damping > 1e3 * DAMPING {
-                break;
+        match accepted {
+            None => {
+                // A shorter step next time.
+                damping *= 10.0;
+                if damping > DAMPING_MAX {
+                    break;
+                }
             }
-        } else if m <= 0.9 * q.fit_tolerance.0 && r <= 0.9 * q.fit_tolerance.1 {
-            mu *= 2.0;
-        } else if m > q.fit_tolerance.0 || r > q.fit_tolerance.1 {
-            mu *= 0.5;
+            Some(alpha) if alpha == 1.0 => damping = (damping / 10.0).max(DAMPING_MIN),
+            _ => {}
+        }
+        // mu doubles while the fit is within 0.9 of the tolerance, halves when the fit is out
+        // of the tolerance and worsened (held while a step brings it back).
+        if accepted.is_some() {
+            if m <= 0.9 * q.fit_tolerance.0 && r <= 0.9 * q.fit_tolerance.1 {
+                mu *= 2.0;
+            } else if (m > q.fit_tolerance.0 || r > q.fit_tolerance.1) && (m > fit_before.0 || r > fit_before.1) {
+                mu *= 0.5;
+            }
         }
     }
     // The best state within the tolerance, else the last (its inverted elements go to the repair).
     report.mu = mu;
-    if let Some((_, s, m)) = best {
-        ts.control = s.control;
-        *cells = s.cells;
-        *jac = s.jac;
+    if let Some((_, control, m)) = best {
+        ts.control = control;
         report.mu = m;
+    }
+    // The cells and Jacobians of the state kept, from its control points (the steps' updates
+    // Q + alpha dQ agree with them to rounding).
+    let dirty: Vec<u32> = (0..ne as u32).filter(|&e| dirty[e as usize]).collect();
+    let fresh: Vec<(BezierCell, CellJacobian)> = dirty
+        .par_iter()
+        .map(|&e| {
+            let c = bezier_cell(&elements[e as usize], &ts.control);
+            let j = cell_jacobian(&c);
+            (c, j)
+        })
+        .collect();
+    for (&e, (c, j)) in dirty.iter().zip(fresh) {
+        cells[e as usize] = c;
+        jac[e as usize] = j;
     }
     report.moved = (0..ts.control.len()).filter(|&a| ts.control[a] != start[a]).count();
     report.below_after = count_below(jac);

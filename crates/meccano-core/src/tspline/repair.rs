@@ -47,11 +47,18 @@ pub struct Options {
     /// The faired fit's bounds on the node error, max and RMS, as fractions of the solid's
     /// bounding-box diagonal.
     pub fit_tolerance: (f64, f64),
-    /// The quality optimisation's centre scaled Jacobian target ([`super::quality`]; 0: off).
+    /// The quality optimisation's centre scaled Jacobian target ([`super::quality`]; 0: off;
+    /// default [`QUALITY_TARGET`]).
     pub quality_target: f64,
     /// Its Gauss-Newton steps at most.
     pub quality_steps: usize,
 }
+
+/// The quality optimisation's default centre scaled Jacobian target and steps: on the bunny's
+/// meccano mesh 14 steps bring the elements below 0.5 from 7.35 % to 2.36 % with the fit within
+/// its tolerance (docs/parts/tspline.md).
+pub const QUALITY_TARGET: f64 = 0.55;
+pub const QUALITY_STEPS: usize = 14;
 
 /// The fit of the control points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,7 +73,10 @@ pub enum Fit {
 
 impl Default for Options {
     fn default() -> Options {
-        Options { max_rounds: 1, repair_below: 0.0, optimise_rounds: 10, repair: true, fit: Fit::Interpolate, refine_fit: 0.0, fairing: 0.0, fit_tolerance: (0.01, 0.001), quality_target: 0.0, quality_steps: 30 }
+        // With the quality optimisation no refinement round: it lifts the negative elements
+        // itself, and a round before it was measured worse on the bunny (5.88 % below 0.5 and
+        // the fit lost, against 2.39 %).
+        Options { max_rounds: 0, repair_below: 0.0, optimise_rounds: 10, repair: true, fit: Fit::Interpolate, refine_fit: 0.0, fairing: 0.0, fit_tolerance: (0.01, 0.001), quality_target: QUALITY_TARGET, quality_steps: QUALITY_STEPS }
     }
 }
 

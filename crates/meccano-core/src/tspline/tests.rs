@@ -201,3 +201,33 @@ fn scaled_jacobian_gradient_agrees_with_finite_differences() {
         }
     }
 }
+
+#[test]
+fn bezier_points_move_linearly_with_the_control_points() {
+    // The quality optimisation's line search moves a cell's Bezier points by
+    // extraction_sum(dP) / w, the weights fixed: check it against a fresh extraction.
+    use super::bezier::extraction_sum;
+    let mut ts = TSpline::new(adaptive());
+    let mut rng = Rng(5);
+    ts.control = (0..ts.anchors.len()).map(|a| ts.greville(a)).collect();
+    let delta: Vec<Point3> = (0..ts.anchors.len()).map(|a| if a % 3 == 0 { rng.point().map(|v| 0.02 * (v - 0.5)) } else { [0.0; 3] }).collect();
+    let moved: Vec<Point3> = ts.control.iter().zip(&delta).map(|(p, d)| [p[0] + d[0], p[1] + d[1], p[2] + d[2]]).collect();
+    let elements = ts.extraction();
+    let mut changed = 0;
+    for el in &elements {
+        let (c0, c1) = (bezier_cell(el, &ts.control), bezier_cell(el, &moved));
+        let hp = extraction_sum(el, |a| {
+            let d = delta[a as usize];
+            (d != [0.0; 3]).then_some([d[0], d[1], d[2], 0.0])
+        });
+        for k in 0..64 {
+            assert!((c0.weights[k] - c1.weights[k]).abs() < 1e-14);
+            for i in 0..3 {
+                let dq = hp[k][i] / c0.weights[k];
+                assert!((c0.points[k][i] + dq - c1.points[k][i]).abs() < 1e-14, "{} vs {}", c0.points[k][i] + dq, c1.points[k][i]);
+                changed += (dq != 0.0) as usize;
+            }
+        }
+    }
+    assert!(changed > 0);
+}
