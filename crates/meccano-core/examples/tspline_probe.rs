@@ -47,6 +47,10 @@ fn main() {
     println!("pct_sj_below_0.5={:.3}", 100.0 * below as f64 / n as f64);
     println!("negative_cells={}", out.negative_after);
     println!("fit_max_rel={:.5} fit_rms_rel={:.6}", err_max / out.diagonal, err_rms / out.diagonal);
+    // A fingerprint of the result, to compare runs (thread counts) bit for bit.
+    let sum: f64 = out.spline.control.iter().flatten().sum();
+    let bits = out.spline.control.iter().flatten().fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits());
+    println!("control sum {sum:.17e} bits {bits:016x}");
     if let Some(q) = &out.quality {
         println!("quality {q:?}");
     }

@@ -115,19 +115,61 @@ pub fn solve_from(rows: &Rows, rhs: &[Point3], x0: &[Point3]) -> Result<(Vec<Poi
     Ok((out, worst / scale))
 }
 
-/// min |A x - b|_2 for one right-hand side (A m x n from triplets), by faer's LSMR from x = 0
-/// with the columns scaled to unit norm, to `tol` of the normal-equations residual or `max_iters`
+/// A sparse least-squares system A x = b built row by row (compressed rows, the column indices
+/// of a row distinct but in any order), so no triplets are sorted.
+pub struct RowStack {
+    ptr: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+    rhs: Vec<f64>,
+}
+
+impl RowStack {
+    pub fn with_capacity(rows: usize, entries: usize) -> RowStack {
+        let mut ptr = Vec::with_capacity(rows + 1);
+        ptr.push(0);
+        RowStack { ptr, cols: Vec::with_capacity(entries), vals: Vec::with_capacity(entries), rhs: Vec::with_capacity(rows) }
+    }
+
+    /// A_rc = v in the row being built.
+    #[inline]
+    pub fn entry(&mut self, c: usize, v: f64) {
+        self.cols.push(c);
+        self.vals.push(v);
+    }
+
+    /// Ends the row being built with b_r = rhs.
+    pub fn end_row(&mut self, rhs: f64) {
+        self.rhs.push(rhs);
+        self.ptr.push(self.cols.len());
+    }
+
+    pub fn rows(&self) -> usize {
+        self.rhs.len()
+    }
+}
+
+/// min |A x - b|_2 for one right-hand side (A with `n` columns), by faer's LSMR from x = 0 with
+/// the columns scaled to unit norm, to `tol` of the normal-equations residual or `max_iters`
 /// iterations; the minimum-norm solution (in the scaled columns) where A is rank deficient.
-pub fn lsmr_solve(m: usize, n: usize, triplets: &[Triplet<usize, usize, f64>], rhs: &[f64], tol: f64, max_iters: usize) -> Result<Vec<f64>> {
+pub fn lsmr_solve(a: RowStack, n: usize, tol: f64, max_iters: usize) -> Result<Vec<f64>> {
+    let m = a.rows();
     let fail = |what: String| MeccanoError::InvalidInput(format!("the T-spline least-squares system ({m} rows, {n} unknowns): {what}"));
+    if a.cols.iter().any(|&c| c >= n) {
+        return Err(fail("a column index out of range".into()));
+    }
     let mut colnorm = vec![0.0f64; n];
-    for t in triplets {
-        colnorm[t.col] += t.val * t.val;
+    for (&c, &v) in a.cols.iter().zip(&a.vals) {
+        colnorm[c] += v * v;
     }
     let dscale: Vec<f64> = colnorm.iter().map(|&c| if c > 0.0 { 1.0 / c.sqrt() } else { 1.0 }).collect();
-    let scaled: Vec<Triplet<usize, usize, f64>> = triplets.iter().map(|t| Triplet::new(t.row, t.col, t.val * dscale[t.col])).collect();
-    let ad = faer::sparse::SparseRowMat::<usize, f64>::try_new_from_triplets(m, n, &scaled).map_err(|e| fail(format!("cannot assemble ({e:?})")))?;
-    let b = Mat::<f64>::from_fn(m, 1, |i, _| rhs[i]);
+    let mut vals = a.vals;
+    for (v, &c) in vals.iter_mut().zip(&a.cols) {
+        *v *= dscale[c];
+    }
+    let symbolic = faer::sparse::SymbolicSparseRowMat::<usize>::new_unsorted_checked(m, n, a.ptr, None, a.cols);
+    let ad = faer::sparse::SparseRowMat::<usize, f64>::new(symbolic, vals);
+    let b = Mat::<f64>::from_fn(m, 1, |i, _| a.rhs[i]);
     let mut x = Mat::<f64>::zeros(n, 1);
     let par = Par::rayon(0);
     let id = IdentityPrecond { dim: n };

@@ -18,12 +18,11 @@
 //! Gauss point is kept (ranked by the elements below `target`'s bound, then by the node error).
 
 use super::bezier::{bernstein, bernstein_d, bezier_cell, extraction_sum, BezierCell, Element};
-use super::fit::{lsmr_solve, max_and_rms, node_residuals, Rows};
+use super::fit::{lsmr_solve, max_and_rms, node_residuals, RowStack, Rows};
 use super::jacobian::{cell_jacobian, det_and_scaled, gauss_point, CellJacobian, GAUSS4};
 use super::TSpline;
 use crate::error::Result;
 use crate::geometry::{cross, dot, norm, Point3};
-use faer::sparse::Triplet;
 use rayon::prelude::*;
 
 /// What the optimisation aims at.
@@ -235,20 +234,18 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
         }
         let col = |a: u32| Some(col_of[a as usize] as usize).filter(|&c| c != u32::MAX as usize);
         let nu = 3 * funcs.len();
-        let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
-        let mut rhs: Vec<f64> = Vec::new();
+        let mut sys = RowStack::with_capacity(short.len() + 4 * nodes_of.len() + nu, 64 * (short.len() + 3 * nodes_of.len()) + nu);
         let ws = (mu / ne as f64).sqrt();
         for (&(e, _, goal, weight), (sj, g)) in short.iter().zip(&grads) {
             let w = ws * weight.sqrt();
-            let r = rhs.len();
             for (k, &a) in elements[e as usize].funcs.iter().enumerate() {
                 let c = col_of[a as usize] as usize;
                 for i in 0..3 {
                     // Unknowns in units of the diagonal.
-                    trip.push(Triplet::new(r, 3 * c + i, w * g[k][i] * diagonal));
+                    sys.entry(3 * c + i, w * g[k][i] * diagonal);
                 }
             }
-            rhs.push(w * (goal - sj));
+            sys.end_row(w * (goal - sj));
         }
         // Node rows of the nodes in the unknowns' supports: the error, and the excess over the
         // soft bound along the error's direction.
@@ -260,33 +257,31 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
             let len = norm(e);
             if len > soft {
                 let w = (BOOST / nn).sqrt();
-                let r = rhs.len();
                 for &(a, v) in &node_rows[n as usize] {
                     if let Some(c) = col(a) {
                         for i in 0..3 {
-                            trip.push(Triplet::new(r, 3 * c + i, w * v * e[i] / len));
+                            sys.entry(3 * c + i, w * v * e[i] / len);
                         }
                     }
                 }
-                rhs.push(-w * (len - soft) / diagonal);
+                sys.end_row(-w * (len - soft) / diagonal);
             }
             let w = (1.0 / nn).sqrt();
             for i in 0..3 {
-                let r = rhs.len();
                 for &(a, v) in &node_rows[n as usize] {
                     if let Some(c) = col(a) {
-                        trip.push(Triplet::new(r, 3 * c + i, w * v));
+                        sys.entry(3 * c + i, w * v);
                     }
                 }
-                rhs.push(-w * e[i] / diagonal);
+                sys.end_row(-w * e[i] / diagonal);
             }
         }
         let wd = (damping / nn).sqrt();
         for u in 0..nu {
-            trip.push(Triplet::new(rhs.len(), u, wd));
-            rhs.push(0.0);
+            sys.entry(u, wd);
+            sys.end_row(0.0);
         }
-        let step = lsmr_solve(rhs.len(), nu, &trip, &rhs, LSMR_TOL, LSMR_ITERS)?;
+        let step = lsmr_solve(sys, nu, LSMR_TOL, LSMR_ITERS)?;
         // The elements whose control points the step moves.
         let touched: Vec<u32> = {
             let mut t: Vec<u32> = funcs.iter().flat_map(|&a| elems_of[a as usize].iter().copied()).collect();
