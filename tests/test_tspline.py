@@ -308,10 +308,18 @@ def test_cli_writes_the_outputs_and_the_report(tmp_path):
               "pct_sj_below_0.5", "fit_max_abs", "fit_rms_abs", "fit_max_rel", "fit_rms_rel", "times"):
         assert k in rep
     assert (tmp_path / "s.npz").exists() and (tmp_path / "s.vtu").exists()
-    out = run_cli(path, "-o", tmp_path / "l.vtu", "--fit", "least-squares", "--report", tmp_path / "l.json")
+    assert rep["quality"]["steps"] >= 0  # the default runs the quality optimisation
+    # Without it, least squares does not raise the interpolant's node error.
+    out = run_cli(path, "-o", tmp_path / "i.vtu", "--no-quality", "--report", tmp_path / "i.json")
+    assert out.returncode == 0, out.stderr
+    ri = json.loads((tmp_path / "i.json").read_text())
+    assert "quality" not in ri
+    out = run_cli(path, "-o", tmp_path / "l.vtu", "--fit", "least-squares", "--no-quality", "--report", tmp_path / "l.json")
     assert out.returncode == 0, out.stderr
     rl = json.loads((tmp_path / "l.json").read_text())
-    assert rl["fit"] == "least-squares" and rl["fit_rms_abs"] <= rep["fit_rms_abs"] * (1 + 1e-9)
+    assert rl["fit"] == "least-squares" and rl["fit_rms_abs"] <= ri["fit_rms_abs"] * (1 + 1e-9)
+    out = run_cli(path, "-o", tmp_path / "y.vtu", "--quality-target", "1.5")
+    assert out.returncode == 2 and "quality_target" in out.stderr and "Traceback" not in out.stderr
     out = run_cli(path, "-o", tmp_path / "x.vtu", "--refine-fit", "-1")
     assert out.returncode == 2 and "--refine-fit" in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "x.vtu").exists()
