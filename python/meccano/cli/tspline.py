@@ -43,7 +43,7 @@ def add_parser(sub):
                    help="the quality optimisation of the control points (on by default): lift every element's centre "
                         "scaled Jacobian towards SJ, in (0, 1), with the node errors within --fit-tolerance "
                         f"(default {QUALITY_TARGET:g})")
-    p.add_argument("--quality-steps", type=int, default=QUALITY_STEPS,
+    p.add_argument("--quality-steps", type=int, default=QUALITY_STEPS, metavar="N",
                    help=f"the quality optimisation's Gauss-Newton steps at most (default {QUALITY_STEPS})")
     p.add_argument("--no-quality", action="store_true",
                    help="no quality optimisation: the interpolant and the paper's repair alone (faster; on the bunny "
