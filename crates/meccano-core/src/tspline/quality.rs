@@ -106,6 +106,18 @@ fn gauss_points_below(c: &BezierCell, floor: f64) -> Vec<[f64; 3]> {
     (0..64).filter(|&k| det_and_scaled(&d[k]).1 < floor).map(gauss_point).collect()
 }
 
+/// The union of the lists `of[a]` (indices below `n`) over the functions `funcs`, ascending (a
+/// mask, not a sort of the ~1M entries).
+fn union_of(funcs: &[u32], of: &[Vec<u32>], n: usize) -> Vec<u32> {
+    let mut mark = vec![false; n];
+    for &a in funcs {
+        for &i in &of[a as usize] {
+            mark[i as usize] = true;
+        }
+    }
+    (0..n as u32).filter(|&i| mark[i as usize]).collect()
+}
+
 /// Max and RMS of the node errors, relative to the diagonal.
 fn fit_errors(res: &[Point3], diagonal: f64) -> (f64, f64) {
     let (max, rms) = max_and_rms(res);
@@ -249,9 +261,7 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
         }
         // Node rows of the nodes in the unknowns' supports: the error, and the excess over the
         // soft bound along the error's direction.
-        let mut nodes: Vec<u32> = funcs.iter().flat_map(|&a| nodes_of[a as usize].iter().copied()).collect();
-        nodes.sort_unstable();
-        nodes.dedup();
+        let nodes = union_of(&funcs, &nodes_of, nodes_x.len());
         for &n in &nodes {
             let e = res[n as usize];
             let len = norm(e);
@@ -283,12 +293,7 @@ pub fn optimise_quality(ts: &mut TSpline, elements: &[Element], cells: &mut Vec<
         }
         let step = lsmr_solve(sys, nu, LSMR_TOL, LSMR_ITERS)?;
         // The elements whose control points the step moves.
-        let touched: Vec<u32> = {
-            let mut t: Vec<u32> = funcs.iter().flat_map(|&a| elems_of[a as usize].iter().copied()).collect();
-            t.sort_unstable();
-            t.dedup();
-            t
-        };
+        let touched = union_of(&funcs, &elems_of, ne);
         for &e in &touched {
             dirty[e as usize] = true;
         }
