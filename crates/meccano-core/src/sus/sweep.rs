@@ -47,6 +47,9 @@ const FEW_INVERTED: usize = 20;
 /// far that the parametric mesh needed the fallback guard.
 const RESCUE_RINGS: usize = 2;
 
+/// Classes with fewer nodes to visit than this are optimised on the calling thread.
+const SERIAL_BELOW: usize = 64;
+
 /// What happens to the nodes on the mesh boundary.
 #[derive(Clone, Copy)]
 pub enum BoundaryMode<'a> {
@@ -248,9 +251,11 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
     // Rescue phase (after a stall): sliding nodes near inverted elements move while tangled.
     let mut rescue = false;
     let mut near_inverted = vec![false; n];
+    let mut delta_cache: Option<DeltaCache> = None;
     for sweep in 1..=opts.max_sweeps {
         let start = Instant::now();
-        let state = sweep_state(&pts, tets, &submesh, &moving, &has_moving, &quality, &inverted, opts);
+        let state = sweep_state(&pts, tets, &submesh, &moving, &has_moving, &quality, &inverted, opts, &mut delta_cache);
+        let sweep_delta = state.delta;
         let n_inverted = log.last().map_or(0, |r| r.inverted);
         if state.delta > 0.0 && n_inverted * FEW_INVERTED < tets.len() {
             // A few inverted elements left: untangle around them only
@@ -269,47 +274,49 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         let mut max_rel: f64 = 0.0;
         for class in &classes {
             let visit = |v: u32| awake[v as usize] && (param[v as usize].is_none() || state.delta == 0.0 || near_inverted[v as usize]);
-            visited += class.iter().filter(|&&v| visit(v)).count();
+            let todo: Vec<u32> = class.iter().copied().filter(|&v| visit(v)).collect();
+            visited += todo.len();
             // Only nodes that move are returned, each with its new position (and parameter).
-            let updates: Vec<(u32, Point3, Option<[f64; 2]>, f64)> = class
-                .par_iter()
-                .filter(|&&v| visit(v))
-                .filter_map(|&v| {
-                    let h = submesh.mean_edge_length(v, &pts);
-                    if !(h > 0.0) {
-                        return None;
-                    }
-                    let delta = state.node_delta.get(v as usize).copied().unwrap_or(0.0);
-                    let floor = node_floor(state.floor, opts, pts[v as usize], submesh.opposite(v), &pts);
-                    let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
-                    if let (Some(u), Some(chart)) = (param[v as usize], chart) {
-                        let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
-                        let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
-                        let r = minimise(&p, u, h, &opts.newton);
-                        // A move the chart refuses is halved towards u while it stays admissible.
-                        let mut y = r.y;
-                        for _ in 0..4 {
-                            if y == u || chart.accepts(v, y) {
-                                break;
-                            }
-                            y = [0.5 * (u[0] + y[0]), 0.5 * (u[1] + y[1])];
-                            if !p.admissible(&y) {
-                                return None;
-                            }
+            let optimise = |&v: &u32| -> Option<(u32, Point3, Option<[f64; 2]>, f64)> {
+                let h = submesh.mean_edge_length(v, &pts);
+                if !(h > 0.0) {
+                    return None;
+                }
+                let delta = state.node_delta.get(v as usize).copied().unwrap_or(0.0);
+                let floor = node_floor(state.floor, opts, pts[v as usize], submesh.opposite(v), &pts);
+                let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
+                if let (Some(u), Some(chart)) = (param[v as usize], chart) {
+                    let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
+                    let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
+                    let r = minimise(&p, u, h, &opts.newton);
+                    // A move the chart refuses is halved towards u while it stays admissible.
+                    let mut y = r.y;
+                    for _ in 0..4 {
+                        if y == u || chart.accepts(v, y) {
+                            break;
                         }
-                        // An unmoved node keeps its coordinates (not the chart's re-evaluation).
-                        if y == u || !chart.accepts(v, y) {
+                        y = [0.5 * (u[0] + y[0]), 0.5 * (u[1] + y[1])];
+                        if !p.admissible(&y) {
                             return None;
                         }
-                        let moved = if y == r.y { r.moved } else { norm(sub(chart.point(v, y)?, pts[v as usize])) };
-                        Some((v, chart.point(v, y)?, Some(y), moved / h))
-                    } else {
-                        let x0 = pts[v as usize];
-                        let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
-                        (r.y != x0).then_some((v, r.y, None, r.moved / h))
                     }
-                })
-                .collect();
+                    // An unmoved node keeps its coordinates (not the chart's re-evaluation).
+                    if y == u || !chart.accepts(v, y) {
+                        return None;
+                    }
+                    let moved = if y == r.y { r.moved } else { norm(sub(chart.point(v, y)?, pts[v as usize])) };
+                    Some((v, chart.point(v, y)?, Some(y), moved / h))
+                } else {
+                    let x0 = pts[v as usize];
+                    let r = minimise(&FreeNode { ctx }, x0, h, &opts.newton);
+                    (r.y != x0).then_some((v, r.y, None, r.moved / h))
+                }
+            };
+            // Each node of a class reads nothing another writes, so serial and parallel give
+            // the same bits; a handful of nodes is not worth waking the other threads for
+            // (the sweeps around the last inverted elements visit ~100 nodes over ~40 classes).
+            let updates: Vec<(u32, Point3, Option<[f64; 2]>, f64)> =
+                if todo.len() < SERIAL_BELOW { todo.iter().filter_map(optimise).collect() } else { todo.par_iter().filter_map(optimise).collect() };
             for (v, x, u, rel) in updates {
                 pts[v as usize] = x;
                 if let Some(uv) = u {
@@ -329,8 +336,11 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
         awake = next_awake;
         let seconds = start.elapsed().as_secs_f64();
         refresh_quality(&pts, tets, &submesh, &moved_list, &mut quality, &mut inverted);
+        if let Some(cache) = delta_cache.as_mut() {
+            cache.moved(&pts, tets, &submesh, &moving, &moved_list);
+        }
         let moved_nodes = moved_list.len();
-        let rec = record(sweep, state.delta, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
+        let rec = record(sweep, sweep_delta, &quality, &inverted, visited, moved_nodes, max_rel, seconds);
         let prev_mean = log.last().map_or(0.0, |r| r.mean_q1_or_q2(opts.metric));
         log.push(rec);
         if rec.inverted < best_inverted {
@@ -349,7 +359,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
             // Converged only on a smoothing sweep (delta = 0): the sweep that untangles the
             // last element barely moves the mean, and stopping there skipped smoothing.
             let mean = rec.mean_q1_or_q2(opts.metric);
-            if state.delta == 0.0 && ((mean - prev_mean).abs() < opts.tolerance * prev_mean.abs() || moved_nodes == 0) {
+            if sweep_delta == 0.0 && ((mean - prev_mean).abs() < opts.tolerance * prev_mean.abs() || moved_nodes == 0) {
                 stop = StopReason::Converged;
                 break;
             }
@@ -430,49 +440,102 @@ fn near_inverted_elements(n: usize, tets: &[[u32; 4]], inverted: &[bool], submes
 ///   own delta (nodes whose tetrahedra are all valid keep the plain barrier) none did, and the
 ///   630k mesh untangled as well.
 /// On a uniform mesh with a single fold this is the global rule.
-struct SweepState {
+struct SweepState<'c> {
     /// The largest node delta, in units of the local scale (0: the mesh is valid around every
     /// moving node; the sweep log reports it).
     delta: f64,
-    /// #P per node: its delta in the units of sigma (empty when `delta` = 0).
-    node_delta: Vec<f64>,
+    /// #P per node: its delta in the units of sigma (empty when the mesh is valid).
+    node_delta: &'c [f64],
     floor: Option<f64>,
 }
 
-/// Inputs: the current points, and the quality and inverted flags of every tetrahedron.
+/// Inputs: the current points, and the quality and inverted flags of every tetrahedron; the
+/// delta cache, filled at the first tangled sweep and kept current by [`DeltaCache::moved`].
 #[allow(clippy::too_many_arguments)]
-fn sweep_state(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &[u32], has_moving: &[bool], q: &[TetQuality], inv: &[bool], opts: &SusOptions) -> SweepState {
+fn sweep_state<'c>(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &[u32], has_moving: &[bool], q: &[TetQuality], inv: &[bool], opts: &SusOptions, cache: &'c mut Option<DeltaCache>) -> SweepState<'c> {
     let tangled = (0..tets.len()).any(|t| has_moving[t] && inv[t]);
     let floor = || (0..tets.len()).filter(|&t| has_moving[t]).map(|t| metric_quality(opts.metric, &q[t])).fold(f64::INFINITY, f64::min);
     if !tangled {
-        return SweepState { delta: 0.0, node_delta: Vec::new(), floor: Some(floor()) };
+        return SweepState { delta: 0.0, node_delta: &[], floor: Some(floor()) };
     }
-    let sigmas: Vec<f64> = tets.par_iter().map(|t| sigma(&t.map(|i| pts[i as usize]))).collect();
-    let eps = opts.epsilon;
-    // (delta relative to the node's scale, delta in sigma's units) per moving node.
-    let local: Vec<(f64, f64)> = moving
-        .par_iter()
-        .map(|&v| {
-            let ts = submesh.tets(v);
-            let scale = ts.iter().map(|&t| sigmas[t as usize].abs()).sum::<f64>() / ts.len().max(1) as f64;
-            let min = ts.iter().map(|&t| sigmas[t as usize]).fold(f64::INFINITY, f64::min);
-            if !(scale > 0.0) {
-                return (0.0, 0.0);
-            }
-            let m = min / scale;
-            let rel = if m < eps { (eps * (eps - m)).sqrt() } else { 0.0 };
-            (rel, rel * scale)
-        })
-        .collect();
-    let mut node_delta = vec![0.0; pts.len()];
-    let mut delta: f64 = 0.0;
-    for (&v, &(rel, abs)) in moving.iter().zip(&local) {
-        node_delta[v as usize] = abs;
-        delta = delta.max(rel);
-    }
+    let cache = cache.get_or_insert_with(|| DeltaCache::new(pts, tets, submesh, moving, opts.epsilon));
+    // A max: the same whatever the order, so the same bits as a sweep over the whole mesh.
+    let delta = moving.iter().map(|&v| cache.rel[v as usize]).fold(0.0, f64::max);
     // delta = 0 with an exactly inverted element cannot happen (sigma's relative error is far
     // below eps), but keep the barrier's safeguards if it ever does.
-    SweepState { delta, node_delta, floor: (delta == 0.0).then(floor) }
+    SweepState { delta, node_delta: &cache.abs, floor: (delta == 0.0).then(floor) }
+}
+
+/// Each moving node's delta (relative to its scale and in sigma's units) and the sigma of every
+/// tetrahedron, kept up to date after each sweep around the moved nodes only: measuring the
+/// whole mesh before each tangled sweep cost 30-40 ms a sweep at 437k elements, most of a sweep
+/// that moves a few hundred nodes, and there are a hundred such sweeps.
+struct DeltaCache {
+    eps: f64,
+    sigma: Vec<f64>,
+    /// #P: delta relative to the node's scale (0 for nodes that do not move).
+    rel: Vec<f64>,
+    /// #P: delta in sigma's units.
+    abs: Vec<f64>,
+    is_moving: Vec<bool>,
+}
+
+impl DeltaCache {
+    fn new(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &[u32], eps: f64) -> DeltaCache {
+        let sigma: Vec<f64> = tets.par_iter().map(|t| sigma(&t.map(|i| pts[i as usize]))).collect();
+        let n = pts.len();
+        let mut cache = DeltaCache { eps, sigma, rel: vec![0.0; n], abs: vec![0.0; n], is_moving: vec![false; n] };
+        moving.iter().for_each(|&v| cache.is_moving[v as usize] = true);
+        cache.refresh_nodes(submesh, moving);
+        cache
+    }
+
+    /// (delta relative to the node's scale, delta in sigma's units) of node v:
+    /// delta^2 = eps (eps - m) s^2, m the smallest sigma around v over s, s the mean |sigma|.
+    fn node(&self, submesh: &Submeshes, v: u32) -> (f64, f64) {
+        let ts = submesh.tets(v);
+        let scale = ts.iter().map(|&t| self.sigma[t as usize].abs()).sum::<f64>() / ts.len().max(1) as f64;
+        let min = ts.iter().map(|&t| self.sigma[t as usize]).fold(f64::INFINITY, f64::min);
+        if !(scale > 0.0) {
+            return (0.0, 0.0);
+        }
+        let m = min / scale;
+        let rel = if m < self.eps { (self.eps * (self.eps - m)).sqrt() } else { 0.0 };
+        (rel, rel * scale)
+    }
+
+    fn refresh_nodes(&mut self, submesh: &Submeshes, nodes: &[u32]) {
+        let fresh: Vec<(f64, f64)> = nodes.par_iter().map(|&v| self.node(submesh, v)).collect();
+        for (&v, (rel, abs)) in nodes.iter().zip(fresh) {
+            self.rel[v as usize] = rel;
+            self.abs[v as usize] = abs;
+        }
+    }
+
+    /// After a sweep that moved `moved`: the whole cache again when many moved (as
+    /// `refresh_quality` does), otherwise only around them.
+    fn moved(&mut self, pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &[u32], moved: &[u32]) {
+        if moved.len() * 8 > pts.len() {
+            *self = DeltaCache::new(pts, tets, submesh, moving, self.eps);
+            return;
+        }
+        let mut touched: Vec<u32> = moved.iter().flat_map(|&v| submesh.tets(v).iter().copied()).collect();
+        touched.sort_unstable();
+        touched.dedup();
+        self.update(pts, tets, submesh, &touched);
+    }
+
+    /// The sigma of the tetrahedra `touched` and the delta of every moving node of them.
+    fn update(&mut self, pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, touched: &[u32]) {
+        let fresh: Vec<f64> = touched.par_iter().map(|&t| sigma(&tets[t as usize].map(|i| pts[i as usize]))).collect();
+        for (&t, s) in touched.iter().zip(fresh) {
+            self.sigma[t as usize] = s;
+        }
+        let mut nodes: Vec<u32> = touched.iter().flat_map(|&t| tets[t as usize]).filter(|&v| self.is_moving[v as usize]).collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        self.refresh_nodes(submesh, &nodes);
+    }
 }
 
 /// Recomputes the quality and inverted flag of the tetrahedra around the moved nodes only (the
@@ -678,7 +741,8 @@ mod tests {
         assert!(inv.iter().any(|&b| b));
         let mut has_moving = vec![false; tets.len()];
         moving.iter().for_each(|&w| submesh.tets(w).iter().for_each(|&t| has_moving[t as usize] = true));
-        let state = sweep_state(&pts, &tets, &submesh, &moving, &has_moving, &q, &inv, &SusOptions::default());
+        let mut cache = None;
+        let state = sweep_state(&pts, &tets, &submesh, &moving, &has_moving, &q, &inv, &SusOptions::default(), &mut cache);
         assert!(state.delta > 0.0 && state.floor.is_none());
         let eps = SusOptions::default().epsilon;
         let (mut near, mut far) = (0, 0);
