@@ -32,7 +32,6 @@ use crate::error::{MeccanoError, Result};
 use crate::geometry::{cross, dot, Point3};
 use cube::Face;
 use mean_value::Weights;
-use std::ops::ControlFlow;
 use std::time::Instant;
 
 /// Where the cube is. `None` fields take the default: centred at the solid's volume centroid,
@@ -116,8 +115,10 @@ pub struct ParamStats {
     pub uniform_fallback: Vec<Face>,
     /// Time spent computing spherical (or radial) images, over all labellings tried.
     pub seconds_sphere: f64,
+    /// Wall time of the orientations: their cuts, patches and solves, run in parallel.
     pub seconds_patches: f64,
-    /// Mean value solves and their exact validation, over every orientation solved.
+    /// Mean value solves and their exact validation, summed over every orientation solved
+    /// (thread time: the orientations run in parallel, so this can exceed `seconds_patches`).
     pub seconds_solve: f64,
     pub seconds_index: f64,
 }
@@ -159,7 +160,6 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // Of its valid orientations the first `orientations_solved` are solved and the one whose
     // map is least distorted is kept: the patch layout decides the mesh's quality (nefertiti,
     // default tolerance: area-weighted distortion 1.62 -> mean q1 0.607, 1.34 -> 0.751).
-    let t1 = Instant::now();
     let mut errors = Vec::new();
     let mut solved_maps: Vec<(f64, patches::Decomposition, Solved)> = Vec::new();
     for &lab in &opts.labellings {
@@ -180,25 +180,34 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
             Labelling::TutteSphere => sphere::tutte_sphere(v, f)?,
         };
         stats.seconds_sphere += t0.elapsed().as_secs_f64();
-        let mut solved = 0;
-        let mut failure = None;
-        let visited = patches::for_each_decomposition(v, f, &he, &dirs, &opts.patches, &mut |d| {
+        // The orientations are independent: each is cut, solved and scored on its own thread.
+        let work = |d: patches::Decomposition| {
             let t = Instant::now();
             let outcome = solve_patches(&d);
-            stats.seconds_solve += t.elapsed().as_secs_f64();
-            match outcome {
-                Ok(s) => solved_maps.push((mean_conformal_distortion(&d.v, &d.f, &d.label, &s.uvw), d, s)),
-                Err(e) => failure = Some(e),
+            let seconds = t.elapsed().as_secs_f64();
+            let scored = outcome.map(|s| (mean_conformal_distortion(&d.v, &d.f, &d.label, &s.uvw), d, s));
+            (scored, seconds)
+        };
+        let t2 = Instant::now();
+        let visited = patches::map_decompositions(v, f, &he, &dirs, &opts.patches, opts.orientations_solved.max(1), &work);
+        stats.seconds_patches += t2.elapsed().as_secs_f64();
+        let mut failure = None;
+        let solved = match visited {
+            Ok(outcomes) => {
+                let n = outcomes.len();
+                for (scored, seconds) in outcomes {
+                    stats.seconds_solve += seconds;
+                    match scored {
+                        Ok(m) => solved_maps.push(m),
+                        Err(e) => failure = Some(e),
+                    }
+                }
+                Ok(n)
             }
-            solved += 1;
-            if solved >= opts.orientations_solved.max(1) {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
-        });
-        stats.orientations_solved += solved;
-        match visited {
+            Err(e) => Err(e),
+        };
+        stats.orientations_solved += *solved.as_ref().unwrap_or(&0);
+        match solved {
             Ok(_) if !solved_maps.is_empty() => {
                 stats.labelling = lab.name();
                 break;
@@ -218,7 +227,6 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     }
     let (score, mut d, solved) = solved_maps.swap_remove(opts.orientation_rank);
     drop(solved_maps);
-    stats.seconds_patches = t1.elapsed().as_secs_f64() - stats.seconds_solve;
     stats.splits = d.splits;
     stats.rejected_labellings = d.rejected;
     stats.mean_conformal_distortion = score;

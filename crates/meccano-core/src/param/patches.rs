@@ -72,51 +72,12 @@ impl Default for PatchOptions {
 /// balanced orientation down, to `visit` until it breaks. Returns how many were visited; fails
 /// with a typed error if none was valid.
 pub fn for_each_decomposition(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, visit: &mut dyn FnMut(Decomposition) -> ControlFlow<()>) -> Result<usize> {
-    let area: Vec<f64> = f.iter().map(|t| tri_area(v, t)).collect();
-    let centers: Vec<Point3> = f
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| sphere[i as usize]);
-            [a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]]
-        })
-        .collect();
-    let mut candidates: Vec<([[f64; 3]; 3], f64)> = std::iter::once(identity())
-        .chain(rotations(opts.rotations))
-        .map(|r| {
-            let score = min_area_fraction(&raw_labels(&centers, &r), &area);
-            (r, score)
-        })
-        .collect();
-    let identity_score = candidates[0].1 * opts.prefer_identity;
-    candidates[1..].sort_by(|a, b| b.1.total_cmp(&a.1));
-    if candidates.len() > 1 && candidates[1].1 > identity_score {
-        candidates.swap(0, 1);
-    }
+    let c = Candidates::new(v, f, he, sphere, opts);
     let mut reasons = Vec::new();
     let mut visited = 0;
-    for (rejected, (r, _)) in candidates.iter().enumerate() {
-        // Exact patch boundaries first (see `exact_cut`); whole-triangle labels if the cut is
-        // degenerate or its patches fail the validation.
-        if opts.exact_boundaries {
-            if let Some(cut) = cut_along_cube_edges(v, f, sphere, r) {
-                let valid = HalfEdges::new(cut.v.len(), &cut.f).ok().and_then(|che| validate_labels(&cut.f, &che, &cut.label).ok());
-                if let Some((corners, curves)) = valid {
-                    let mut d = Decomposition { v: cut.v, f: cut.f, parent: cut.parent, label: cut.label, corners, curves, rotation: *r, splits: 0, rejected };
-                    split_dividing_edges(&mut d)?;
-                    visited += 1;
-                    if visit(d).is_break() {
-                        return Ok(visited);
-                    }
-                    continue;
-                }
-            }
-        }
-        let mut label = raw_labels(&centers, r);
-        cleanup(v, f, he, &area, &mut label);
-        match validate_labels(f, he, &label) {
-            Ok((corners, curves)) => {
-                let mut d = Decomposition { v: v.to_vec(), f: f.to_vec(), parent: (0..f.len() as u32).collect(), label, corners, curves, rotation: *r, splits: 0, rejected };
-                split_dividing_edges(&mut d)?;
+    for k in 0..c.rotations.len() {
+        match c.decompose(k)? {
+            Ok(d) => {
                 visited += 1;
                 if visit(d).is_break() {
                     return Ok(visited);
@@ -125,12 +86,113 @@ pub fn for_each_decomposition(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphe
             Err(why) => reasons.push(why),
         }
     }
-    if visited > 0 {
-        return Ok(visited);
+    c.none_valid(visited, reasons)
+}
+
+/// `work` applied to the first `want` valid decompositions of [`for_each_decomposition`]'s
+/// order, the same ones and in the same order, but built and worked on in parallel (the
+/// orientations are independent: each is its own cut, patches and solve). Fails with a typed
+/// error if none was valid.
+pub fn map_decompositions<T: Send>(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, want: usize, work: &(dyn Fn(Decomposition) -> T + Sync)) -> Result<Vec<T>> {
+    use rayon::prelude::*;
+    let c = Candidates::new(v, f, he, sphere, opts);
+    let mut reasons = Vec::new();
+    let mut out = Vec::new();
+    let mut next = 0;
+    while out.len() < want && next < c.rotations.len() {
+        // As many candidates as are still wanted (at least one per thread): most are valid.
+        let batch = (want - out.len()).max(rayon::current_num_threads()).min(c.rotations.len() - next);
+        let results: Vec<Result<std::result::Result<T, String>>> =
+            (next..next + batch).into_par_iter().map(|k| Ok(c.decompose(k)?.map(work))).collect();
+        next += batch;
+        for r in results {
+            // Past the wanted ones: what the serial order would never have reached.
+            if out.len() >= want {
+                break;
+            }
+            match r? {
+                Ok(t) => out.push(t),
+                Err(why) => reasons.push(why),
+            }
+        }
     }
-    reasons.sort();
-    reasons.dedup();
-    Err(MeccanoError::InvalidInput(format!("no valid six-patch decomposition in {} cube orientations: {}", candidates.len(), reasons.join("; "))))
+    let visited = out.len();
+    c.none_valid(visited, reasons).map(|_| out)
+}
+
+/// The cube orientations of one spherical image, from the most balanced down.
+struct Candidates<'a> {
+    v: &'a [Point3],
+    f: &'a [[u32; 3]],
+    he: &'a HalfEdges,
+    sphere: &'a [Point3],
+    opts: &'a PatchOptions,
+    area: Vec<f64>,
+    centers: Vec<Point3>,
+    rotations: Vec<[[f64; 3]; 3]>,
+}
+
+impl<'a> Candidates<'a> {
+    fn new(v: &'a [Point3], f: &'a [[u32; 3]], he: &'a HalfEdges, sphere: &'a [Point3], opts: &'a PatchOptions) -> Candidates<'a> {
+        let area: Vec<f64> = f.iter().map(|t| tri_area(v, t)).collect();
+        let centers: Vec<Point3> = f
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| sphere[i as usize]);
+                [a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]]
+            })
+            .collect();
+        let mut candidates: Vec<([[f64; 3]; 3], f64)> = std::iter::once(identity())
+            .chain(rotations(opts.rotations))
+            .map(|r| {
+                let score = min_area_fraction(&raw_labels(&centers, &r), &area);
+                (r, score)
+            })
+            .collect();
+        let identity_score = candidates[0].1 * opts.prefer_identity;
+        candidates[1..].sort_by(|a, b| b.1.total_cmp(&a.1));
+        if candidates.len() > 1 && candidates[1].1 > identity_score {
+            candidates.swap(0, 1);
+        }
+        Candidates { v, f, he, sphere, opts, area, centers, rotations: candidates.into_iter().map(|c| c.0).collect() }
+    }
+
+    /// The decomposition of candidate k, or why it is not valid.
+    fn decompose(&self, rejected: usize) -> Result<std::result::Result<Decomposition, String>> {
+        let (v, f, he) = (self.v, self.f, self.he);
+        let r = &self.rotations[rejected];
+        // Exact patch boundaries first (see `exact_cut`); whole-triangle labels if the cut is
+        // degenerate or its patches fail the validation.
+        if self.opts.exact_boundaries {
+            if let Some(cut) = cut_along_cube_edges(v, f, self.sphere, r) {
+                let valid = HalfEdges::new(cut.v.len(), &cut.f).ok().and_then(|che| validate_labels(&cut.f, &che, &cut.label).ok());
+                if let Some((corners, curves)) = valid {
+                    let mut d = Decomposition { v: cut.v, f: cut.f, parent: cut.parent, label: cut.label, corners, curves, rotation: *r, splits: 0, rejected };
+                    split_dividing_edges(&mut d)?;
+                    return Ok(Ok(d));
+                }
+            }
+        }
+        let mut label = raw_labels(&self.centers, r);
+        cleanup(v, f, he, &self.area, &mut label);
+        Ok(match validate_labels(f, he, &label) {
+            Ok((corners, curves)) => {
+                let mut d = Decomposition { v: v.to_vec(), f: f.to_vec(), parent: (0..f.len() as u32).collect(), label, corners, curves, rotation: *r, splits: 0, rejected };
+                split_dividing_edges(&mut d)?;
+                Ok(d)
+            }
+            Err(why) => Err(why),
+        })
+    }
+
+    fn none_valid(&self, visited: usize, mut reasons: Vec<String>) -> Result<usize> {
+        if visited > 0 {
+            return Ok(visited);
+        }
+        reasons.sort();
+        reasons.dedup();
+        Err(MeccanoError::InvalidInput(format!("no valid six-patch decomposition in {} cube orientations: {}", self.rotations.len(), reasons.join("; "))))
+    }
 }
 
 fn identity() -> [[f64; 3]; 3] {

@@ -4,6 +4,7 @@
 use super::shapes::{read_obj, synthetic};
 use super::*;
 use crate::geometry::{norm, sub};
+use std::ops::ControlFlow;
 
 fn surface(name: &str) -> (Vec<Point3>, Vec<[u32; 3]>) {
     match name {
