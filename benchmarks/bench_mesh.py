@@ -4,7 +4,9 @@ nefertiti at three tolerances (aimed at the paper's Table 1 sizes, about 200k, 4
 tetrahedra) and the Stanford bunny closed by hole filling (about 55k); TetGen (PyPI ``tetgen``,
 ``-pq1.2Y``: keep the surface, quality switch on) on the same surfaces. Prints the Table 1
 layout for each and, as the last lines, the figures of the middle nefertiti size:
-meccano_s, tetgen_s, time_ratio (meccano / TetGen), min_q1, mean_q1, inverted, hausdorff_rel;
+meccano_s, tetgen_s, time_ratio (meccano / TetGen), min_q1, mean_q1, inverted, hausdorff_rel,
+peak_bytes_per_tet, param_s (the cube map of nefertiti in that run) and tets_per_s (tetrahedra over
+meccano_s);
 then every surface in data/surfaces/ at the default tolerance (``--fill-holes`` where the surface
 needs it; refused surfaces are listed and left out) and default_hausdorff_rel_max (the largest
 sampled two-sided Hausdorff distance over them), default_bound_rel_max (the largest bound the
@@ -14,7 +16,8 @@ default (``meccano mesh --max-error-rel R``) and its lines are named survey_* af
 survey_max_error_rel=R; the Table 1 runs keep their --eps-rel.
 
 Targets (printed, not asserted): inverted = 0, min q1 >= 0.3, mean q1 >= 0.78,
-time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at the middle size.
+time_ratio <= 0.5, peak memory < 1 KB per tetrahedron, hausdorff_rel < 0.5% at the middle size,
+param_s <= 1, tets_per_s >= 150k.
 
 Usage: python benchmarks/bench_mesh.py [--eps-rel R1 R2 R3] [--bunny-eps-rel R] [--default-only] [--max-error-rel R]
 [--polish-sweeps N] (every meccano run polished, `meccano mesh --polish-sweeps N`)
@@ -167,6 +170,8 @@ def main() -> None:
     print(f"inverted={mid['inverted']}")
     print(f"hausdorff_rel={mid['hausdorff_rel']:.5f}")
     print(f"peak_bytes_per_tet={mid['peak_memory_bytes'] / mid['tets']:.0f}")
+    print(f"param_s={mid['times']['param']:.3f}")
+    print(f"tets_per_s={mid['tets'] / mid['times']['total']:.0f}")
     print_default_lines(meshed, args.max_error_rel)
 
 
