@@ -139,16 +139,75 @@ fn solve_cg(m: usize, lower: &[Triplet<usize, usize, f64>], diag: &[f64], rhs: &
     }
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &full)
         .map_err(|e| MeccanoError::InvalidInput(format!("relocation system: {e:?}")))?;
+    let a = SymmetricRows::new(a);
     let b = Mat::<f64>::from_fn(m, rhs.ncols(), |i, k| rhs[(i, k)] * s[i]);
     let mut y = Mat::<f64>::zeros(m, rhs.ncols());
     let id = IdentityPrecond { dim: m };
-    let par = Par::Seq; // deterministic: the mesh must not depend on the thread count
+    // The vector updates serial, the products in parallel by rows (`SymmetricRows`): the mesh
+    // must not depend on the thread count.
+    let par = Par::Seq;
     // MaybeNonZero with y = 0: faer 0.24 leaves the residual unset for a Zero initial guess.
     let params = CgParams { initial_guess: InitialGuessStatus::MaybeNonZero, rel_tolerance: 1e-10, max_iters: 100_000, ..Default::default() };
-    let mut buf = MemBuffer::new(conjugate_gradient_scratch(id, a.as_ref(), rhs.ncols(), par));
-    conjugate_gradient(y.as_mut(), id, a.as_ref(), b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
+    let mut buf = MemBuffer::new(conjugate_gradient_scratch(id, &a, rhs.ncols(), par));
+    conjugate_gradient(y.as_mut(), id, &a, b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
         .map_err(|e| MeccanoError::InvalidInput(format!("inner-node relocation: conjugate gradients failed ({e:?})")))?;
     Ok(Mat::<f64>::from_fn(m, rhs.ncols(), |i, k| y[(i, k)] * s[i]))
+}
+
+/// A symmetric sparse matrix applied row by row in parallel: its columns (CSC) are its rows.
+/// Each row's sum runs over its entries in one fixed order, so the product has the same bits
+/// whatever the number of threads. The product is most of a CG iteration, and faer's own sparse
+/// product is serial (nefertiti at 6.3M tetrahedra, 1M free nodes: the relocation ran on one core).
+#[derive(Debug)]
+struct SymmetricRows {
+    a: SparseColMat<usize, f64>,
+}
+
+impl SymmetricRows {
+    fn new(a: SparseColMat<usize, f64>) -> SymmetricRows {
+        SymmetricRows { a }
+    }
+}
+
+impl faer::matrix_free::LinOp<f64> for SymmetricRows {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.a.nrows()
+    }
+    fn ncols(&self) -> usize {
+        self.a.ncols()
+    }
+    fn apply(&self, mut out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>, _par: faer::Par, _stack: &mut faer::dyn_stack::MemStack) {
+        use rayon::prelude::*;
+        let (ptr, idx, val) = (self.a.symbolic().col_ptr(), self.a.symbolic().row_idx(), self.a.val());
+        let k = rhs.ncols();
+        for c0 in (0..k).step_by(3) {
+            let cols = (k - c0).min(3);
+            let rows: Vec<[f64; 3]> = (0..self.a.nrows())
+                .into_par_iter()
+                .with_min_len(4096)
+                .map(|i| {
+                    let mut acc = [0.0; 3];
+                    for p in ptr[i]..ptr[i + 1] {
+                        for c in 0..cols {
+                            acc[c] += val[p] * rhs[(idx[p], c0 + c)];
+                        }
+                    }
+                    acc
+                })
+                .collect();
+            for (i, r) in rows.iter().enumerate() {
+                for c in 0..cols {
+                    out[(i, c0 + c)] = r[c];
+                }
+            }
+        }
+    }
+    fn conj_apply(&self, out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>, par: faer::Par, stack: &mut faer::dyn_stack::MemStack) {
+        self.apply(out, rhs, par, stack);
+    }
 }
 
 /// The mesh's edges with their P1 stiffness weights w_ab = -K_ab (sorted, each once).
@@ -291,6 +350,40 @@ mod tests {
         let worst = direct.iter().zip(&cg).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0, f64::max);
         assert!(worst < 1e-9, "CG differs from Cholesky by {worst}");
         assert!(direct.iter().zip(&pts).any(|(a, p)| (a[0] - p[0]).abs() > 1e-3), "the test must move the inner nodes");
+    }
+
+    /// The CG relocation is the same, bit for bit, on 1 and 2 threads (its product runs in
+    /// parallel by rows), and its product is the matrix's.
+    #[test]
+    fn conjugate_gradients_do_not_depend_on_the_thread_count() {
+        // 6,859 free nodes: more than one parallel chunk of rows.
+        let (pts, tets, fixed) = grid(20);
+        let target: Vec<Point3> = pts.iter().map(|&p| [p[0] + 0.2 * (3.0 * p[1]).sin(), p[1] * (1.0 + 0.3 * p[2]), p[2] - 0.1 * p[0] * p[0]]).collect();
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| relocation_solved_by(&pts, &tets, &target, &fixed, 0).unwrap())
+        };
+        assert_eq!(on(1), on(2));
+        let n = 50;
+        let mut trip = Vec::new();
+        for i in 0..n {
+            trip.push(Triplet::new(i, i, 4.0 + i as f64 * 0.01));
+            for j in [i + 1, i + 7] {
+                if j < n {
+                    let v = -0.3 - 0.001 * (i * j) as f64;
+                    trip.push(Triplet::new(i, j, v));
+                    trip.push(Triplet::new(j, i, v));
+                }
+            }
+        }
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).unwrap();
+        let x = Mat::<f64>::from_fn(n, 4, |i, k| ((i * 3 + k) as f64).sin());
+        let want = a.to_dense() * &x;
+        let mut got = Mat::<f64>::zeros(n, 4);
+        let mut buf = faer::dyn_stack::MemBuffer::new(faer::dyn_stack::StackReq::EMPTY);
+        faer::matrix_free::LinOp::apply(&SymmetricRows::new(a), got.as_mut(), x.as_ref(), faer::Par::Seq, faer::dyn_stack::MemStack::new(&mut buf));
+        let worst = (0..n).flat_map(|i| (0..4).map(move |k| (i, k))).map(|(i, k)| (want[(i, k)] - got[(i, k)]).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-13, "{worst}");
     }
 
     #[test]
