@@ -9,7 +9,7 @@ use super::topology::{vertex_faces, Edges};
 use super::SurfaceMesh;
 use crate::error::{MeccanoError, Result};
 use crate::geometry::{cross, dot, norm, sub, Point3};
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 /// Largest loop the O(n^3) triangulation accepts (about 10^8 steps, 24 MB).
 pub const MAX_HOLE_EDGES: usize = 1000;
@@ -281,9 +281,11 @@ fn fair(s: &mut SurfaceMesh, free: &[u32]) -> Result<()> {
     let mut triplets = Vec::new();
     let mut rhs = faer::Mat::<f64>::zeros(free.len(), 3);
     for (r, &i) in free.iter().enumerate() {
-        let mut coef: HashMap<u32, f64> = HashMap::new();
+        // Ordered by vertex, so the right-hand side sums its terms in one order: a hashed map's
+        // order changes from call to call and with it the last bits of the patch.
+        let mut coef: BTreeMap<u32, f64> = BTreeMap::new();
         // Adds w L_j: w/d_j on each neighbour of j, -w on j.
-        let add_laplacian = |j: u32, w: f64, coef: &mut HashMap<u32, f64>| {
+        let add_laplacian = |j: u32, w: f64, coef: &mut BTreeMap<u32, f64>| {
             let nb = neighbours(j);
             for &k in &nb {
                 *coef.entry(k).or_insert(0.0) += w / nb.len() as f64;
@@ -410,6 +412,20 @@ mod tests {
         }
         let ratio = (new_len / nn as f64) / (old_len / no as f64);
         assert!((0.6..1.6).contains(&ratio), "patch edges {ratio} times the surrounding length");
+    }
+
+    #[test]
+    fn filling_the_same_holes_twice_gives_the_same_bits() {
+        let s = sphere(16, 32);
+        let f: Vec<[u32; 3]> = s.f.iter().copied().filter(|t| t.iter().map(|&k| s.v[k as usize][2]).sum::<f64>() < 1.8).collect();
+        let l = boundary_loops(&f, &Edges::new(&f));
+        let once = fill_holes(&SurfaceMesh { v: s.v.clone(), f: f.clone() }, &l).unwrap().0;
+        for _ in 0..5 {
+            let again = fill_holes(&SurfaceMesh { v: s.v.clone(), f: f.clone() }, &l).unwrap().0;
+            assert_eq!(again.f, once.f);
+            let same = again.v.iter().zip(&once.v).all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
+            assert!(same, "the patch's vertices differ between two fillings of the same holes");
+        }
     }
 
     #[test]
