@@ -520,14 +520,10 @@ impl DeltaCache {
     /// After a sweep that moved `moved`: the whole cache again when many moved (as
     /// `refresh_quality` does), otherwise only around them.
     fn moved(&mut self, pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moving: &[u32], moved: &[u32]) {
-        if moved.len() * 8 > pts.len() {
-            *self = DeltaCache::new(pts, tets, submesh, moving, self.eps);
-            return;
+        match tets_around(submesh, moved, pts.len()) {
+            Some(touched) => self.update(pts, tets, submesh, &touched),
+            None => *self = DeltaCache::new(pts, tets, submesh, moving, self.eps),
         }
-        let mut touched: Vec<u32> = moved.iter().flat_map(|&v| submesh.tets(v).iter().copied()).collect();
-        touched.sort_unstable();
-        touched.dedup();
-        self.update(pts, tets, submesh, &touched);
     }
 
     /// The sigma of the tetrahedra `touched` and the delta of every moving node of them.
@@ -543,20 +539,29 @@ impl DeltaCache {
     }
 }
 
+/// The tetrahedra around the moved nodes, sorted, or None when more than an eighth of the nodes
+/// moved (then measuring the whole mesh is cheaper than gathering them).
+fn tets_around(submesh: &Submeshes, moved: &[u32], n_points: usize) -> Option<Vec<u32>> {
+    if moved.len() * 8 > n_points {
+        return None;
+    }
+    let mut touched: Vec<u32> = moved.iter().flat_map(|&v| submesh.tets(v).iter().copied()).collect();
+    touched.sort_unstable();
+    touched.dedup();
+    Some(touched)
+}
+
 /// Recomputes the quality and inverted flag of the tetrahedra around the moved nodes only (the
 /// others kept their vertices): the sweeps around the last few inverted elements move a few
 /// thousand nodes of a mesh of hundreds of thousands, and measuring every element after each
 /// of them took a quarter of SUS's time.
 fn refresh_quality(pts: &[Point3], tets: &[[u32; 4]], submesh: &Submeshes, moved: &[u32], quality: &mut [TetQuality], inverted: &mut [bool]) {
-    if moved.len() * 8 > pts.len() {
+    let Some(touched) = tets_around(submesh, moved, pts.len()) else {
         let (q, inv) = mesh_quality(pts, tets);
         quality.copy_from_slice(&q);
         inverted.copy_from_slice(&inv);
         return;
-    }
-    let mut touched: Vec<u32> = moved.iter().flat_map(|&v| submesh.tets(v).iter().copied()).collect();
-    touched.sort_unstable();
-    touched.dedup();
+    };
     let fresh: Vec<(TetQuality, bool)> = touched.par_iter().map(|&t| tet_quality(&tets[t as usize].map(|i| pts[i as usize]))).collect();
     for (&t, (q, inv)) in touched.iter().zip(fresh) {
         quality[t as usize] = q;
