@@ -259,3 +259,76 @@ def test_the_coarsening_term_is_the_l2_norm_of_what_the_injection_loses(field, z
         assert e < 1e-12 and ref < 1e-12
     else:
         assert ref > 1e-3 and abs(e - ref) <= 1e-9 * ref
+
+
+class _OffCentreBump(Manufactured):
+    """u0 = exp(-10 |x - c|^2) with c off the box's centre; no source."""
+
+    def initial(self, x):
+        return self._e(x)[1]
+
+    def source(self, x, t):
+        return np.zeros(len(x))
+
+
+def _initial_adaptation(mesh, problem, **kw):
+    from meccano.heat.adapt import _initial_adaptation, _level_floor
+    from meccano.heat.marking import Marking
+
+    o = HeatOptions(**kw).resolved()
+    floor = _level_floor(mesh)
+    return _initial_adaptation(mesh, problem, Frame.of(mesh.points), o, Marking(), floor, lambda: None)
+
+
+def test_the_initial_adaptation_refines_where_u0_varies_until_it_is_resolved():
+    from meccano.heat.estimator import interpolation_error2
+
+    c = np.array([0.4, -0.3, 0.2])
+    m = _adaptive_box([-1] * 3, [1] * 3, 6)
+    floor, done = _initial_adaptation(m, _OffCentreBump(centre=c))
+    assert done["rounds"] >= 1 and done["tets_after"] > done["tets_before"] == 384
+    lev = np.asarray(m.level)
+    x = np.asarray(m.points)[np.asarray(m.tets)].mean(axis=1)
+    far = np.linalg.norm(x - c, axis=1) > 1.2
+    # Marked elements go 3 bisections down (level 9); where u0 is flat only conformity's
+    # closure reaches; where it varies, everything was marked.
+    assert far.any() and (lev[far] < 9).all()
+    assert (lev[np.linalg.norm(x - c, axis=1) < 0.3] >= 9).all()
+    # Resolved: the relative interpolation error is under the option's bound, and the floor is
+    # still the given mesh's level (6) everywhere.
+    pts, tets = np.asarray(m.points), np.asarray(m.tets, dtype=np.int64)
+    qp = fem.quadrature_points(pts, tets)
+    e2, n2 = interpolation_error2(pts, tets, qp, _OffCentreBump(centre=c).initial(pts), _OffCentreBump(centre=c).initial(qp))
+    assert np.sqrt(e2.sum() / n2) <= 0.3
+    assert np.allclose(floor, 6.0)
+    # A mesh that already resolves u0 to the bound is left alone; so is zero data.
+    m2 = _adaptive_box([-1] * 3, [1] * 3, 6)
+    _, done2 = _initial_adaptation(m2, _OffCentreBump(centre=c), initial_resolution=0.9)
+    assert done2["rounds"] == 0 and len(m2.tets) == 384
+    _, done3 = _initial_adaptation(m2, _ZeroData())
+    assert done3["rounds"] == 0 and done3["relative_error"] == {}
+
+
+class _ZeroData(Manufactured):
+    def initial(self, x):
+        return np.zeros(len(x))
+
+    def source(self, x, t):
+        return np.zeros(len(x))
+
+
+def test_coarsening_by_the_element_indicator_lets_the_mesh_shrink_as_u_decays():
+    # u = sin(pi t) g(x) grows to t = 0.5 and decays back to 0 at t = 1. With the element's own
+    # indicator (AMDiS's and ALBERTA's ES marking) the mesh refined for the peak goes back down;
+    # with the coarse-ancestor prediction (16x the residual part) it stays near its peak size.
+    from meccano.heat.estimator import KUHN_SPACE_CONSTANT as c
+
+    final = {}
+    for by in ("element", "predicted"):
+        m = _adaptive_box([-1] * 3, [1] * 3, 6)
+        run = run_heat(m, Manufactured(), Frame.of(m.points),
+                       HeatOptions(t_end=1.0, tol=0.02, c0=c, c1=c, coarsen_by=by, initial_adapt=False))
+        tets = [s["tets"] for s in run.steps]
+        final[by] = (tets[-1], max(tets))
+    assert final["element"][0] <= 0.25 * final["element"][1], final
+    assert final["predicted"][0] > 0.5 * final["predicted"][1], final

@@ -57,11 +57,14 @@ def add_parser(sub):
     m.add_argument("--theta-refine", type=float, default=D.theta_refine,
                    help="equidistribution: refine where eta_T^2 > theta x tol^2 / N (default 0.9)")
     m.add_argument("--theta-coarsen", type=float, default=D.theta_coarsen,
-                   help="equidistribution and doerfler: coarsen where eta_c,T^2 < theta x tol^2 / N (default 0.05)")
+                   help="equidistribution and doerfler: coarsen where c_T^2 <= theta x tol^2 / N (default 0.05)")
+    m.add_argument("--coarsen-by", choices=("element", "predicted"), default=D.coarsen_by,
+                   help="c_T of the coarsening mark: element = the element's own indicator (AMDiS, ALBERTA; "
+                        "default), predicted = its prediction on the coarse ancestor (h doubled)")
     m.add_argument("--gamma-refine", type=float, default=D.gamma_refine,
                    help="maximum: refine where eta_T > gamma max eta (default 0.5)")
     m.add_argument("--gamma-coarsen", type=float, default=D.gamma_coarsen,
-                   help="maximum: coarsen where eta_c,T < gamma max eta (default 0.1)")
+                   help="maximum: coarsen where c_T < gamma max eta (default 0.1)")
     m.add_argument("--theta-doerfler", type=float, default=D.theta_doerfler,
                    help="doerfler: refine a minimal set holding theta^2 of the squared estimate (default 0.5)")
     m.add_argument("--bisections", type=int, default=D.bisections,
@@ -73,6 +76,13 @@ def add_parser(sub):
     m.add_argument("--max-level", type=int, default=D.max_level, help=f"no element beyond this level (default {D.max_level})")
     m.add_argument("--min-level", type=int, help="no coarsening below this level (default: never coarser than the initial mesh)")
     m.add_argument("--no-coarsen", action="store_true", help="refine only")
+    m.add_argument("--no-initial-adapt", action="store_true",
+                   help="start on the mesh as given (default: first refine where it does not resolve u0 and f(., 0))")
+    m.add_argument("--initial-resolution", type=float, default=D.initial_resolution,
+                   help="the initial adaptation refines until each datum's relative P1 interpolation error is "
+                        f"at most this (default {D.initial_resolution:g})")
+    m.add_argument("--initial-floor", action="store_true",
+                   help="never coarsen below the initially adapted mesh (default: below it, down to the given mesh)")
     m.add_argument("--coarsen-min-fraction", type=float, default=D.coarsen_min_fraction,
                    help="coarsen only when at least this fraction of the elements is marked (default 0.01): each "
                         "coarsening pass costs a local repair of the mesh")
@@ -111,9 +121,11 @@ def options_from(args) -> HeatOptions:
                     enlarge=args.enlarge, theta_time=args.theta_time, theta_enlarge=args.theta_enlarge,
                     marking=args.marking, theta_refine=args.theta_refine, theta_coarsen=args.theta_coarsen,
                     gamma_refine=args.gamma_refine, gamma_coarsen=args.gamma_coarsen,
-                    theta_doerfler=args.theta_doerfler, bisections=args.bisections,
+                    theta_doerfler=args.theta_doerfler, coarsen_by=args.coarsen_by, bisections=args.bisections,
                     max_space_iterations=args.max_space_iterations, max_time_iterations=args.max_time_iterations,
                     max_level=args.max_level, min_level=args.min_level, coarsen=not args.no_coarsen,
+                    initial_adapt=not args.no_initial_adapt, initial_resolution=args.initial_resolution,
+                    initial_floor=args.initial_floor,
                     coarsen_min_fraction=args.coarsen_min_fraction, coarsen_backoff=args.coarsen_backoff,
                     norm=args.norm,
                     c0=args.c0, c1=args.c1, c2=args.c2, c3=args.c3, cg_rtol=args.cg_rtol,

@@ -11,6 +11,18 @@ Per time step, from the accepted mesh and solution of the previous step:
      (and the last U as the warm start) exactly;
   3. accept; enlarge tau by ``enlarge`` for the next step when eta_time < theta_enlarge tol_time.
 The step lands exactly on the snapshot times and on t_end.
+
+Before the first step (``initial_adapt``, on by default, as ALBERTA's adapt_method_instat adapts
+the macro mesh to the initial data before it steps): the mesh is refined where it does not
+resolve the data the evolution starts from, u0 and f(., 0) (to first order the first step's U is
+u0 + tau (f + Laplace u0)). Each datum g that is not zero is refined by equidistribution of its
+P1 interpolation error until ||g - I g|| <= initial_resolution ||g||. The estimator's constant
+holds in its asymptotic range only: the steady Gaussian of the space constant's derivation
+(estimator.py) has its estimate within 1.35 of the sines' ratio from 6 cubes a side on, where
+its relative interpolation error is 0.29, and 2.3 times it on 4 cubes (0.39): hence 0.3. The
+test is relative (a shape criterion, scale-free in g). The coarsening floor stays the given
+mesh's, so these elements coarsen again when the indicators allow (``initial_floor``: the
+adapted mesh's instead, which keeps them for the whole run).
 """
 from __future__ import annotations
 
@@ -22,8 +34,8 @@ import numpy as np
 
 from .._core import MeccanoError, UntanglingError
 from ..quality import tet_quality
-from .estimator import coarsening_error, errors, estimate
-from .marking import STRATEGIES, Marking
+from .estimator import coarsening_error, errors, estimate, interpolation_error2
+from .marking import COARSEN_BY, STRATEGIES, Marking
 from .solver import StepSolver, mesh_system
 
 
@@ -51,6 +63,10 @@ class HeatOptions:
     gamma_refine: float = 0.5
     gamma_coarsen: float = 0.1
     theta_doerfler: float = 0.5
+    coarsen_by: str = "element"        # the coarsening mark's indicator (marking.py)
+    initial_adapt: bool = True         # refine where the mesh does not resolve u0 and f(., 0)
+    initial_resolution: float = 0.3    # ... to this relative P1 interpolation error
+    initial_floor: bool = False        # True: no element coarser than the initially adapted mesh
     bisections: int = 3
     max_space_iterations: int = 8
     max_time_iterations: int = 30
@@ -80,7 +96,7 @@ class HeatOptions:
 
     def check(self):
         pos = ["t_end", "tol", "tau0", "tau_min", "tau_max", "theta_refine", "c0", "c1", "c2", "c3", "cg_rtol",
-               "jacobi_below", "theta_time", "theta_enlarge", "gamma_refine", "theta_doerfler"]
+               "jacobi_below", "theta_time", "theta_enlarge", "gamma_refine", "theta_doerfler", "initial_resolution"]
         for name in pos + ["tol_space", "tol_time"]:
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -108,6 +124,8 @@ class HeatOptions:
                                   f"({self.theta_refine}), else elements are refined and coarsened in turn")
         if self.marking not in STRATEGIES:
             raise HeatOptionError(f"--marking must be one of {', '.join(STRATEGIES)}, got {self.marking!r}")
+        if self.coarsen_by not in COARSEN_BY:
+            raise HeatOptionError(f"--coarsen-by must be one of {', '.join(COARSEN_BY)}, got {self.coarsen_by!r}")
         if self.norm not in ("l2", "energy"):
             raise HeatOptionError(f"--norm must be l2 or energy, got {self.norm!r}")
         if self.preconditioner not in ("auto", "amg", "jacobi"):
@@ -151,6 +169,48 @@ def element_min(node_values, tets) -> np.ndarray:
     return out
 
 
+def _level_floor(mesh) -> np.ndarray:
+    """#P: the finest level among each node's tetrahedra (the coarsening floor's node field)."""
+    floor = np.zeros(len(mesh.points))
+    np.maximum.at(floor, np.asarray(mesh.tets).ravel(), np.repeat(np.asarray(mesh.level, dtype=np.float64), 4))
+    return floor
+
+
+def _initial_adaptation(mesh, problem, frame, o, marking, floor, changed):
+    """Refines ``mesh`` until it resolves u0 and f(., 0) to ``o.initial_resolution`` (module
+    docstring). Returns the coarsening floor on the new mesh and what was done."""
+    from .. import fem
+
+    done = {"rounds": 0, "tets_before": int(len(mesh.tets)), "relative_error": {}, "seconds": 0.0}
+    t0 = time.perf_counter()
+    for _ in range(o.max_space_iterations):
+        pts = frame.to_local(mesh.points)
+        tets = np.asarray(mesh.tets, dtype=np.int64)
+        qp = fem.quadrature_points(pts, tets)
+        marks = np.zeros(len(tets), dtype=bool)
+        for name, at_points, at_qpoints in (("u0", problem.initial(pts), problem.initial(qp)),
+                                            ("f0", problem.source(pts, 0.0), problem.source(qp, 0.0))):
+            e2, norm2 = interpolation_error2(pts, tets, qp, at_points, at_qpoints)
+            if norm2 <= 0.0:
+                continue
+            rel = float(np.sqrt(e2.sum() / norm2))
+            done["relative_error"][name] = rel
+            if rel > o.initial_resolution:
+                marks |= marking.refine(e2, o.initial_resolution * np.sqrt(norm2))
+        marks &= np.asarray(mesh.level) + o.bisections <= o.max_level
+        if not marks.any():
+            break
+        try:
+            floor = np.asarray(mesh.refine(marks.astype(np.int64) * o.bisections, data=floor[:, None]))[:, 0].copy()
+        except UntanglingError:
+            break  # the mesh could not stay valid and is unchanged: start on it
+        changed()
+        done["rounds"] += 1
+    done["tets_after"] = int(len(mesh.tets))
+    done["seconds"] = time.perf_counter() - t0
+    return floor, done
+
+
 def run_heat(mesh, problem, frame, options: HeatOptions, *, on_snapshot=None, progress=False) -> HeatRun:
     """Run the adaptive heat evolution on ``mesh`` (an AdaptiveMesh: points, tets, boundary,
     level, refine, coarsen), in ``frame`` (points are normalised by it). ``on_snapshot(t, points,
@@ -166,7 +226,8 @@ def run_heat(mesh, problem, frame, options: HeatOptions, *, on_snapshot=None, pr
 
 
 def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
-    marking = Marking(o.marking, o.theta_refine, o.theta_coarsen, o.gamma_refine, o.gamma_coarsen, o.theta_doerfler)
+    marking = Marking(o.marking, o.theta_refine, o.theta_coarsen, o.gamma_refine, o.gamma_coarsen, o.theta_doerfler,
+                      o.coarsen_by)
     solver = StepSolver(rtol=o.cg_rtol, jacobi_below=o.jacobi_below, preconditioner=o.preconditioner)
     # Coarsening floor: with no --min-level, no element becomes coarser than the initial mesh
     # where it lies (the initial mesh carries the surface's resolution). Each node carries the
@@ -175,8 +236,7 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
     # at least the level of the initial element it descends from.
     lev0 = np.asarray(mesh.level, dtype=np.float64)
     if o.min_level is None:
-        floor = np.zeros(len(mesh.points))
-        np.maximum.at(floor, np.asarray(mesh.tets).ravel(), np.repeat(lev0, 4))
+        floor = _level_floor(mesh)
     else:
         floor = np.full(len(mesh.points), float(o.min_level))
     min_level = int(lev0.min()) if o.min_level is None else o.min_level
@@ -202,6 +262,10 @@ def _run(mesh, problem, frame, o, on_snapshot, progress) -> HeatRun:
 
     run = HeatRun()
     t = 0.0
+    if o.adapt and o.initial_adapt:
+        floor, run.summary["initial_adapt"] = _initial_adaptation(mesh, problem, frame, o, marking, floor, changed)
+        if o.initial_floor and o.min_level is None:
+            floor = _level_floor(mesh)
     sys0 = current()
     u = problem.initial(sys0.points)
     u[sys0.boundary] = problem.boundary(sys0.points[sys0.boundary], 0.0)

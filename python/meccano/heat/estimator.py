@@ -44,6 +44,18 @@ def estimate(points, tets, u, u_old, tau, f_at_points, *, k=1.0, norm="l2", c0=1
     return Estimate(eta2, c2 ** 2 * p["coarsen"], float(np.sqrt(eta2.sum())), float(c3 * np.sqrt(p["time"].sum())))
 
 
+def interpolation_error2(points, tets, qpoints, at_points, at_qpoints):
+    """#T: ||g - I g||^2_{L2(T)} by the degree-5 rule, I g the P1 interpolant of g (``at_points``:
+    g at the nodes; ``at_qpoints``: g at ``qpoints``, the mesh's quadrature points). Also returns
+    ||g||^2_{L2} by the same rule."""
+    bary, w = fem.QUADRATURE_BARYCENTRIC, fem.QUADRATURE_WEIGHTS
+    vol, _ = fem.gradients(points, tets, np.zeros(len(points)))
+    ex = np.asarray(at_qpoints, dtype=np.float64).reshape(len(tets), -1)
+    d = np.asarray(at_points, dtype=np.float64)[tets] @ bary.T - ex
+    wv = vol[:, None] * w[None, :]
+    return (wv * d ** 2).sum(axis=1), float((wv * ex ** 2).sum())
+
+
 def errors(points, tets, u, problem, t, qpoints):
     """(L2 error, H1-seminorm error) of the P1 field u against problem.exact at time t, by the
     degree-5 rule."""
