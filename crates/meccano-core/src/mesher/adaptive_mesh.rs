@@ -189,6 +189,28 @@ pub struct AdaptiveMesh {
     pub options: RepairOptions,
     undo: Undo,
     before: UndoForest,
+    /// #T q1 of each tetrahedron and whether it is inverted, as `mesh_q1` gives them: the next
+    /// adapt measures only the tetrahedra that are not the same 4 nodes at the same positions.
+    measured: Measured,
+}
+
+/// Per-tetrahedron q1 and inversion flag of the current mesh (a cache of `mesh_q1`: takes no
+/// part in comparisons, it is a function of the points and tetrahedra).
+#[derive(Debug, Clone, Default)]
+struct Measured {
+    q1: Vec<f64>,
+    inverted: Vec<bool>,
+}
+impl PartialEq for Measured {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+impl Measured {
+    fn of(points: &[Point3], tets: &[[u32; 4]]) -> Measured {
+        let (q1, inverted) = mesh_q1(points, tets);
+        Measured { q1, inverted }
+    }
 }
 
 /// Records the forest's node events in order.
@@ -228,6 +250,11 @@ fn log_moves(log: &mut HashMap<NodeKey, Moved>, original: HashMap<usize, [Point3
         let after = [v.x[g], v.u[g], v.p[g]];
         log.entry(keys[g]).and_modify(|m| m.after = after).or_insert(Moved { key: keys[g], before: first, after });
     }
+}
+
+/// A point's coordinates as bits (equal bits: the same measure, bit for bit).
+fn bits(p: Point3) -> [u64; 3] {
+    p.map(f64::to_bits)
 }
 
 fn on_unit_cube_boundary(q: Point3) -> bool {
@@ -332,10 +359,12 @@ impl AdaptiveMesh {
             options: RepairOptions::default(),
             undo: Undo::default(),
             before: UndoForest::default(),
+            measured: Measured::default(),
         };
         // An affine image of Kossaczky bisection: the shapes repeat every 3 levels (no repair;
         // nothing can invert).
         m.options.repair_q1 = 0.0;
+        m.measured = Measured::of(&m.points, &m.tets);
         Ok(m)
     }
 
@@ -370,8 +399,10 @@ impl AdaptiveMesh {
             options: RepairOptions::default(),
             undo: Undo::default(),
             before: UndoForest::default(),
+            measured: Measured::default(),
         };
         m.options.repair_q1 = m.min_q1();
+        m.measured = Measured::of(&m.points, &m.tets);
         Ok(m)
     }
 
@@ -480,13 +511,14 @@ impl AdaptiveMesh {
         self.check_marks(marks, "coarsening")?;
         self.check_data(data)?;
         let t0 = Instant::now();
-        let mut leaf_mark: HashMap<u32, u32> = HashMap::new();
+        // The smallest mark over each leaf's tetrahedra, by leaf id (a hashed map over every
+        // tetrahedron took most of the forest's time).
+        let mut leaf_mark = vec![u32::MAX; self.forest.n_element_slots()];
         for (t, &m) in marks.iter().enumerate() {
-            let e = leaf_mark.entry(self.leaf_of_tet[t]).or_insert(u32::MAX);
+            let e = &mut leaf_mark[self.leaf_of_tet[t] as usize];
             *e = (*e).min(m);
         }
-        let mut marked: Vec<(u32, u8)> = leaf_mark.into_iter().filter(|x| x.1 > 0).map(|(l, m)| (l, m.min(255) as u8)).collect();
-        marked.sort_unstable();
+        let marked: Vec<(u32, u8)> = leaf_mark.iter().enumerate().filter(|x| *x.1 != u32::MAX && *x.1 > 0).map(|(l, &m)| (l as u32, m.min(255) as u8)).collect();
         self.keep_forest();
         let mut events = Events::default();
         self.forest.coarsen_each(&marked, &mut events)?;
@@ -560,6 +592,8 @@ impl AdaptiveMesh {
         let mut born = vec![self.generation + 1; n];
         let mut boundary = vec![false; n];
         let mut restored = vec![false; n];
+        // The old mesh's index of each new node that keeps its old values (NONE otherwise).
+        let mut old_of_new = vec![NONE; n];
         let created: HashSet<u32> = ev.created.iter().map(|c| c[0]).collect();
         // Surviving forest nodes.
         for (i, key) in lay.keys[..lay.n_forest_nodes].iter().enumerate() {
@@ -571,6 +605,7 @@ impl AdaptiveMesh {
             let o = old_forest[id as usize] as usize;
             v.copy_from(i, self.points[o], self.unit[o], self.parametric[o], if k > 0 { old_row(o) } else { &[] });
             born[i] = self.born[o];
+            old_of_new[i] = o as u32;
         }
         let prev = std::mem::take(&mut self.undo);
         let frame = self.frame;
@@ -632,6 +667,7 @@ impl AdaptiveMesh {
                 let o = o as usize;
                 v.copy_from(i, self.points[o], self.unit[o], self.parametric[o], if k > 0 { old_row(o) } else { &[] });
                 born[i] = self.born[o];
+                old_of_new[i] = o as u32;
                 continue;
             }
             let defs: Vec<usize> = match key {
@@ -685,9 +721,10 @@ impl AdaptiveMesh {
 
         // Quality, and the local repair where needed.
         let t = Instant::now();
-        let (q, inv) = mesh_q1(&v.x, &lay.tets);
+        let (q, inv) = self.measure_changed(&v.x, &lay, &old_of_new);
         let bad: Vec<u32> = (0..lay.tets.len()).filter(|&e| inv[e] || q[e] < self.options.repair_q1).map(|e| e as u32).collect();
         rep.bad_before = bad.len();
+        let x_measured = v.x.clone();
         rep.seconds_quality = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let mut moved_log: HashMap<NodeKey, Moved> = HashMap::new();
@@ -775,6 +812,18 @@ impl AdaptiveMesh {
         let mut moved: Vec<Moved> = moved_log.into_values().collect();
         moved.sort_by(|a, b| a.key.cmp(&b.key));
         self.undo = Undo { retired, moved, was_refine: refining };
+        // The smoothing and the repair moved some nodes after the measure: measure their
+        // tetrahedra again, so the cache holds the final mesh's values.
+        let t = Instant::now();
+        let (mut q, mut inv) = (q, inv);
+        let again: Vec<usize> = (0..lay.tets.len()).filter(|&e| lay.tets[e].iter().any(|&x| bits(v.x[x as usize]) != bits(x_measured[x as usize]))).collect();
+        let (q2, inv2) = mesh_q1(&v.x, &again.iter().map(|&e| lay.tets[e]).collect::<Vec<_>>());
+        for (j, &e) in again.iter().enumerate() {
+            q[e] = q2[j];
+            inv[e] = inv2[j];
+        }
+        self.measured = Measured { q1: q, inverted: inv };
+        rep.seconds_quality += t.elapsed().as_secs_f64();
         self.points = v.x;
         self.unit = v.u;
         self.parametric = v.p;
@@ -786,6 +835,56 @@ impl AdaptiveMesh {
         self.generation += 1;
         rep.seconds_total = t0.elapsed().as_secs_f64();
         Ok((data.map(|_| v.data), rep))
+    }
+
+    /// q1 and inversion of every tetrahedron of the new layout `lay` at positions `x`: the
+    /// values of the old mesh's tetrahedron where it is the same one (the only tetrahedron of the
+    /// same forest leaf, before and after, with the same nodes in the same order at the same
+    /// positions; `old_of_new` gives each new node's old index), measured otherwise. The
+    /// result is what `mesh_q1` gives, bit for bit.
+    fn measure_changed(&self, x: &[Point3], lay: &Layout, old_of_new: &[u32]) -> (Vec<f64>, Vec<bool>) {
+        let slots = self.forest.n_element_slots().max(self.leaf_of_tet.iter().chain(&lay.leaf_of_tet).map(|&l| l as usize + 1).max().unwrap_or(0));
+        // Per leaf: its old tetrahedron if it had exactly one, and its count in the new layout.
+        let mut old_tet = vec![NONE; slots];
+        let mut old_count = vec![0u8; slots];
+        for (o, &l) in self.leaf_of_tet.iter().enumerate() {
+            old_tet[l as usize] = o as u32;
+            old_count[l as usize] = old_count[l as usize].saturating_add(1);
+        }
+        let mut new_count = vec![0u8; slots];
+        lay.leaf_of_tet.iter().for_each(|&l| new_count[l as usize] = new_count[l as usize].saturating_add(1));
+        let have_cache = self.measured.q1.len() == self.tets.len();
+        let same = |e: usize| -> Option<usize> {
+            let l = lay.leaf_of_tet[e] as usize;
+            if !have_cache || old_count[l] != 1 || new_count[l] != 1 {
+                return None;
+            }
+            let o = old_tet[l] as usize;
+            let old = self.tets[o];
+            for (j, &i) in lay.tets[e].iter().enumerate() {
+                let oi = old_of_new[i as usize];
+                if oi == NONE || oi != old[j] || bits(x[i as usize]) != bits(self.points[oi as usize]) {
+                    return None;
+                }
+            }
+            Some(o)
+        };
+        let reuse: Vec<Option<usize>> = (0..lay.tets.len()).map(same).collect();
+        let fresh: Vec<usize> = (0..lay.tets.len()).filter(|&e| reuse[e].is_none()).collect();
+        let (qf, invf) = mesh_q1(x, &fresh.iter().map(|&e| lay.tets[e]).collect::<Vec<_>>());
+        let mut q = vec![0.0; lay.tets.len()];
+        let mut inv = vec![false; lay.tets.len()];
+        for (e, r) in reuse.iter().enumerate() {
+            if let Some(o) = *r {
+                q[e] = self.measured.q1[o];
+                inv[e] = self.measured.inverted[o];
+            }
+        }
+        for (j, &e) in fresh.iter().enumerate() {
+            q[e] = qf[j];
+            inv[e] = invf[j];
+        }
+        (q, inv)
     }
 
     /// SUS on the patches around the bad tetrahedra. Returns (bad left, inverted left, nodes
@@ -967,6 +1066,7 @@ impl AdaptiveMesh {
             return Err(bad(format!("node arrays must have {n} rows")));
         }
         let boundary = lay.keys.iter().map(|k| matches!(*k, NodeKey::Forest(id) if on_unit_cube_boundary(forest.node_coords(id)))).collect();
+        let measured = Measured::of(&s.points, &lay.tets);
         Ok(AdaptiveMesh {
             forest,
             map: s.map,
@@ -984,6 +1084,7 @@ impl AdaptiveMesh {
             options: RepairOptions { repair_q1: s.repair_q1, rings: s.rings as usize, ..RepairOptions::default() },
             undo: Undo::default(),
             before: UndoForest::default(),
+            measured,
         })
     }
 }
@@ -1039,5 +1140,32 @@ mod tests {
         assert_eq!(m.points, start.points);
         assert_eq!(d2.unwrap(), data);
         assert_eq!(m.forest, start.forest);
+    }
+
+    fn assert_measured_is_mesh_q1(m: &AdaptiveMesh) {
+        let (q, inv) = mesh_q1(&m.points, &m.tets);
+        assert_eq!(m.measured.q1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), q.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+        assert_eq!(m.measured.inverted, inv);
+    }
+
+    #[test]
+    fn the_quality_kept_from_adapt_to_adapt_is_the_whole_mesh_measure_bit_for_bit() {
+        // A repair threshold above the box's shapes: every adapt's repair moves nodes after the
+        // measure, so the kept values must be those of the final positions.
+        let mut m = AdaptiveMesh::unit_box([0.0; 3], [1.0, 2.0, 0.5], 6).unwrap();
+        m.options.repair_q1 = 0.75;
+        let near = |m: &AdaptiveMesh, c: Point3, r: f64| -> Vec<u32> {
+            m.tets.iter().map(|t| if norm(sub(mean3(m.points[t[0] as usize], m.points[t[1] as usize], m.points[t[2] as usize]), c)) < r { 3 } else { 0 }).collect()
+        };
+        let (_, r) = m.refine(&near(&m, [0.3, 0.6, 0.2], 0.4), None).unwrap();
+        assert!(r.repair_nodes > 0, "{r:?}");
+        assert_measured_is_mesh_q1(&m);
+        let (_, r) = m.refine(&near(&m, [0.6, 1.2, 0.3], 0.3), None).unwrap();
+        assert!(r.created_nodes > 0);
+        assert_measured_is_mesh_q1(&m);
+        let marks: Vec<u32> = m.leaf_of_tet.iter().map(|&l| m.forest.level(l).saturating_sub(6) as u32).collect();
+        let (_, r) = m.coarsen(&marks, None).unwrap();
+        assert!(r.removed_nodes > 0);
+        assert_measured_is_mesh_q1(&m);
     }
 }
