@@ -307,6 +307,11 @@ def test_the_initial_adaptation_refines_where_u0_varies_until_it_is_resolved():
     assert done2["rounds"] == 0 and len(m2.tets) == 384
     _, done3 = _initial_adaptation(m2, _ZeroData())
     assert done3["rounds"] == 0 and done3["relative_error"] == {}
+    # The source counts only with initial_source (u0 = 0 here, f(., 0) a Gaussian).
+    _, done4 = _initial_adaptation(m2, Manufactured(centre=c))
+    assert done4["rounds"] == 0
+    _, done5 = _initial_adaptation(m2, Manufactured(centre=c), initial_source=True)
+    assert done5["rounds"] >= 1 and len(m2.tets) > 384
 
 
 class _ZeroData(Manufactured):

@@ -77,7 +77,9 @@ def add_parser(sub):
     m.add_argument("--min-level", type=int, help="no coarsening below this level (default: never coarser than the initial mesh)")
     m.add_argument("--no-coarsen", action="store_true", help="refine only")
     m.add_argument("--no-initial-adapt", action="store_true",
-                   help="start on the mesh as given (default: first refine where it does not resolve u0 and f(., 0))")
+                   help="start on the mesh as given (default: first refine where it does not resolve u0)")
+    m.add_argument("--initial-source", action="store_true",
+                   help="the initial adaptation resolves f(., 0) too (the data the run starts from when u0 = 0)")
     m.add_argument("--initial-resolution", type=float, default=D.initial_resolution,
                    help="the initial adaptation refines until each datum's relative P1 interpolation error is "
                         f"at most this (default {D.initial_resolution:g})")
@@ -124,7 +126,7 @@ def options_from(args) -> HeatOptions:
                     theta_doerfler=args.theta_doerfler, coarsen_by=args.coarsen_by, bisections=args.bisections,
                     max_space_iterations=args.max_space_iterations, max_time_iterations=args.max_time_iterations,
                     max_level=args.max_level, min_level=args.min_level, coarsen=not args.no_coarsen,
-                    initial_adapt=not args.no_initial_adapt, initial_resolution=args.initial_resolution,
+                    initial_adapt=not args.no_initial_adapt, initial_source=args.initial_source, initial_resolution=args.initial_resolution,
                     initial_floor=args.initial_floor,
                     coarsen_min_fraction=args.coarsen_min_fraction, coarsen_backoff=args.coarsen_backoff,
                     norm=args.norm,

@@ -14,9 +14,12 @@ The step lands exactly on the snapshot times and on t_end.
 
 Before the first step (``initial_adapt``, on by default, as ALBERTA's adapt_method_instat adapts
 the macro mesh to the initial data before it steps): the mesh is refined where it does not
-resolve the data the evolution starts from, u0 and f(., 0) (to first order the first step's U is
-u0 + tau (f + Laplace u0)). Each datum g that is not zero is refined by equidistribution of its
-P1 interpolation error until ||g - I g|| <= initial_resolution ||g||. The estimator's constant
+resolve u0, and with ``initial_source`` also f(., 0) (to first order the first step's U is
+u0 + tau (f + Laplace u0): the data the evolution starts from when u0 = 0). Each datum g that is
+not zero is refined by equidistribution of its P1 interpolation error until ||g - I g|| <=
+initial_resolution ||g||. The source is not in the default: on the bunny run (u0 = 0) it refines
+around the source's starting point, and the run's adapt time grows by a quarter (4.3-4.6 s
+against 6.3 s for the same steps, load 10) for no gain in its figures. The estimator's constant
 holds in its asymptotic range only: the steady Gaussian of the space constant's derivation
 (estimator.py) has its estimate within 1.35 of the sines' ratio from 6 cubes a side on, where
 its relative interpolation error is 0.29, and 2.3 times it on 4 cubes (0.39): hence 0.3. The
@@ -64,7 +67,8 @@ class HeatOptions:
     gamma_coarsen: float = 0.1
     theta_doerfler: float = 0.5
     coarsen_by: str = "element"        # the coarsening mark's indicator (marking.py)
-    initial_adapt: bool = True         # refine where the mesh does not resolve u0 and f(., 0)
+    initial_adapt: bool = True         # refine where the mesh does not resolve u0 ...
+    initial_source: bool = False       # ... and f(., 0)
     initial_resolution: float = 0.3    # ... to this relative P1 interpolation error
     initial_floor: bool = False        # True: no element coarser than the initially adapted mesh
     bisections: int = 3
@@ -177,8 +181,8 @@ def _level_floor(mesh) -> np.ndarray:
 
 
 def _initial_adaptation(mesh, problem, frame, o, marking, floor, changed):
-    """Refines ``mesh`` until it resolves u0 and f(., 0) to ``o.initial_resolution`` (module
-    docstring). Returns the coarsening floor on the new mesh and what was done."""
+    """Refines ``mesh`` until it resolves u0 (and f(., 0) with ``o.initial_source``) to
+    ``o.initial_resolution`` (module docstring). Returns the coarsening floor on the new mesh and what was done."""
     from .. import fem
 
     done = {"rounds": 0, "tets_before": int(len(mesh.tets)), "relative_error": {}, "seconds": 0.0}
@@ -188,8 +192,10 @@ def _initial_adaptation(mesh, problem, frame, o, marking, floor, changed):
         tets = np.asarray(mesh.tets, dtype=np.int64)
         qp = fem.quadrature_points(pts, tets)
         marks = np.zeros(len(tets), dtype=bool)
-        for name, at_points, at_qpoints in (("u0", problem.initial(pts), problem.initial(qp)),
-                                            ("f0", problem.source(pts, 0.0), problem.source(qp, 0.0))):
+        data = [("u0", problem.initial(pts), problem.initial(qp))]
+        if o.initial_source:
+            data.append(("f0", problem.source(pts, 0.0), problem.source(qp, 0.0)))
+        for name, at_points, at_qpoints in data:
             e2, norm2 = interpolation_error2(pts, tets, qp, at_points, at_qpoints)
             if norm2 <= 0.0:
                 continue
