@@ -245,28 +245,33 @@ def test_automatic_polycube_says_why_it_cannot_build_one():
 
 
 def test_graph_cut_source_side_is_the_residual_reach_of_a_maximum_flow():
-    """The labelling's min cut (OR-Tools) is the smallest source side: the nodes scipy's maximum
-    flow leaves reachable from s in the residual graph, on random graphs with ties."""
+    """The labelling's min cut (the core's Boykov-Kolmogorov max-flow) is the smallest source
+    side: the nodes scipy's maximum flow leaves reachable from s in the residual graph, on random
+    graphs with ties, repeated and opposite arcs, nodes joined to both terminals."""
     import scipy.sparse as sp
     from scipy.sparse.csgraph import breadth_first_order, maximum_flow
 
     from meccano.polycube_label import _source_side
 
     rng = np.random.default_rng(3)
-    for _ in range(20):
-        n = 40
+    for trial in range(40):
+        n = 40 if trial % 2 else 400
         s, t = n, n + 1
-        tails = np.r_[np.full(n, s), np.arange(n), rng.integers(0, n, 150)]
-        heads = np.r_[np.arange(n), np.full(n, t), rng.integers(0, n, 150)]
-        caps = rng.integers(0, 4, len(tails))  # small integers: many minimum cuts tie
-        keep = (caps > 0) & (tails != heads)
-        tails, heads, caps = tails[keep], heads[keep], caps[keep]
+        from_s, to_t = rng.integers(0, 4, n), rng.integers(0, 4, n)
+        i, j = rng.integers(0, n, 4 * n), rng.integers(0, n, 4 * n)
+        pw = np.where(i != j, rng.integers(0, 4, 4 * n), 0)  # small integers: many minimum cuts tie
+        tails = np.r_[np.full(n, s), np.arange(n), i]
+        heads = np.r_[np.arange(n), np.full(n, t), j]
+        caps = np.r_[from_s, to_t, pw]
         g = sp.csr_matrix((caps.astype(np.int32), (tails, heads)), shape=(n + 2, n + 2))
         resid = (g - maximum_flow(g, s, t, method="dinic").flow).tocsr()
         resid.data = (resid.data > 0).astype(np.int8)
         resid.eliminate_zeros()
         want = np.sort(breadth_first_order(resid, s, directed=True, return_predecessors=False))
-        assert np.array_equal(np.sort(_source_side(tails, heads, caps, s, t)), want)
+        side = _source_side(from_s, to_t, i, j, pw)
+        assert np.array_equal(np.r_[np.flatnonzero(side), s], want)
+    with pytest.raises(meccano.MeccanoError, match="capacities"):
+        _source_side(np.array([1, -1]), np.array([0, 0]), np.array([0]), np.array([1]), np.array([1]))
 
 
 def test_face_positions_give_the_polycube_edges_the_arcs_lengths():

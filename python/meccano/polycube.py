@@ -508,8 +508,7 @@ def _least_distorted(va, f, adj, n, area, levels, betas, weights, genus, side, w
         terms = None if weight is None else lev.level_terms(va, f, n, area, levels, weight)
         return _labelling(va, f, adj, beta, terms)
 
-    # Labelled in one process: OR-Tools' max-flow holds the GIL (threads would not overlap), and
-    # two forked workers were slower on the shared 2-core machine (rocker arm 15.0-15.2 s wall
+    # Labelled in one process: two forked workers were slower on the shared 2-core machine (rocker arm 15.0-15.2 s wall
     # against 13.8-14.1 s, the same results).
     got = {(b, None): labelling(b, None) for b in betas}
     maps = {}

@@ -3,7 +3,7 @@
 The labelling route of PolyCut / Evocube, written from their papers: the solid is turned so that
 its normals are near the axes (an orientation search), each triangle gets one of the labels
 +x, -x, +y, -y, +z, -z (0..5: axis = label // 2, side = +1 for even labels) by a graph cut
-(alpha-expansion, each move one s-t max-flow, OR-Tools' Apache-2.0 ``SimpleMaxFlow``), with
+(alpha-expansion, each move one s-t min cut by the core's max-flow, ``param/min_cut.rs``), with
 
     data term       (A_t / mean A) (1 - n_t . d_label)
     smoothness      beta (edge length / mean length) between different labels on different axes,
@@ -121,24 +121,22 @@ def energy(labels, data, adj, w, opposite, axes=AXES):
                                                                     w, opposite, axes).sum()
 
 
-def _source_side(tails, heads, caps, s, t):
-    """The nodes on the source side of the minimum s-t cut (those the residual graph of a maximum
-    flow reaches from s: the smallest such side, the same whatever flow is found), by OR-Tools'
-    push-relabel max-flow (Apache-2.0; scipy's Dinic took 0.16 s a move on 20k triangles)."""
-    from ortools.graph.python import max_flow
+def _source_side(unary_s, unary_t, i, j, pw):
+    """Whether each node is on the source side of the minimum s-t cut that the residual graph of
+    a maximum flow reaches from s (the smallest source side, the same whatever flow is found):
+    node k has capacity unary_s[k] from s and unary_t[k] to t, arc i -> j capacity pw (all
+    integers >= 0). The core's Boykov-Kolmogorov max-flow (``param/min_cut.rs``): on the
+    rocker arm's 20k-triangle moves it took a fraction of OR-Tools' push-relabel time, with
+    the same cuts."""
+    from . import _core
 
-    g = max_flow.SimpleMaxFlow()
-    g.add_arcs_with_capacity(tails.astype(np.int32), heads.astype(np.int32), caps)
-    status = g.solve(s, t)
-    if status != g.OPTIMAL:
-        raise RuntimeError(f"the graph cut's max-flow failed (OR-Tools status {status})")
-    return np.asarray(g.get_source_side_min_cut(), dtype=np.int64)
+    keep = pw > 0
+    return _core.min_cut_source_side(unary_s, unary_t, i[keep], j[keep], pw[keep])
 
 
 def _expand(labels, alpha, data, adj, w, opposite, scale, axes=AXES):
     """One alpha-expansion move by an s-t min cut (node in the source set keeps its label)."""
     nt = len(labels)
-    s, t = nt, nt + 1
     i, j = adj.pairs[:, 0], adj.pairs[:, 1]
     li, lj = labels[i], labels[j]
     al = np.full_like(li, alpha)
@@ -157,15 +155,12 @@ def _expand(labels, alpha, data, adj, w, opposite, scale, axes=AXES):
     unary0 -= m
     unary1 -= m
     pw = np.maximum(e01 + e10 - e00, 0)
-    rows = np.concatenate([np.full(nt, s), np.arange(nt), i])
-    cols = np.concatenate([np.arange(nt), np.full(nt, t), j])
-    caps = np.concatenate([unary1, unary0, pw])
-    cap = np.minimum(np.round(caps * scale), 2**30).astype(np.int64)
-    keep = cap > 0
-    in_source = np.zeros(nt + 2, bool)
-    in_source[_source_side(rows[keep], cols[keep], cap[keep], s, t)] = True
+    def integer(c):
+        return np.minimum(np.round(c * scale), 2**30).astype(np.int64)
+
+    in_source = _source_side(integer(unary1), integer(unary0), i.astype(np.int64), j.astype(np.int64), integer(pw))
     new = labels.copy()
-    new[~in_source[:nt]] = alpha
+    new[~in_source] = alpha
     return new
 
 

@@ -3,7 +3,7 @@
 use crate::convert::{core_err, flat, indices, points};
 use meccano_core::param::distortion::Spread;
 use meccano_core::param::{parameterize, CubeMap, CubePlacement, ParamOptions};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -151,7 +151,29 @@ fn cube_map<'py>(py: Python<'py>, vertices: PyReadonlyArray2<'py, f64>, triangle
     Ok(PyCubeMap { inner })
 }
 
+/// The source side of the minimum s-t cut (`meccano_core::param::min_cut`): node i has
+/// capacity from_source[i] from s and to_sink[i] to t; arc k runs tails[k] -> heads[k] with
+/// capacity caps[k]. Returns a bool per node.
+#[pyfunction]
+fn min_cut_source_side<'py>(py: Python<'py>, from_source: PyReadonlyArray1<'py, i64>, to_sink: PyReadonlyArray1<'py, i64>, tails: PyReadonlyArray1<'py, i64>,
+                            heads: PyReadonlyArray1<'py, i64>, caps: PyReadonlyArray1<'py, i64>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let (s, t) = (from_source.as_array(), to_sink.as_array());
+    let (a, b, c) = (tails.as_array(), heads.as_array(), caps.as_array());
+    let n = s.len();
+    if t.len() != n || b.len() != a.len() || c.len() != a.len() {
+        return Err(crate::MeccanoError::new_err("min_cut_source_side: terminal capacities per node, and tails, heads, caps per arc, must have matching lengths"));
+    }
+    if s.iter().chain(t.iter()).chain(c.iter()).any(|&x| x < 0) || a.iter().chain(b.iter()).any(|&i| i < 0 || i as usize >= n) {
+        return Err(crate::MeccanoError::new_err("min_cut_source_side: capacities must be >= 0 and arc ends nodes"));
+    }
+    let (s, t) = (s.to_vec(), t.to_vec());
+    let arcs: Vec<(u32, u32, i64)> = a.iter().zip(b.iter()).zip(c.iter()).map(|((&x, &y), &z)| (x as u32, y as u32, z)).collect();
+    let side = py.detach(|| meccano_core::param::min_cut::source_side(&s, &t, &arcs));
+    Ok(side.into_pyarray(py))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(min_cut_source_side, m)?)?;
     m.add_class::<PyCubeMap>()?;
     m.add_function(wrap_pyfunction!(cube_map, m)?)?;
     Ok(())

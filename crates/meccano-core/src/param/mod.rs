@@ -18,6 +18,7 @@ pub mod cube;
 pub mod distortion;
 pub mod exact_cut;
 pub mod mean_value;
+pub mod min_cut;
 pub mod patches;
 pub mod pi;
 pub mod polycube;
