@@ -76,10 +76,12 @@ def align_rotation(v, f, samples: int = 400, seed: int = 0):
 
 @dataclass
 class Adjacency:
-    """Triangle pairs across each edge: pairs #E by 2 triangles, edges #E by 2 vertices, length."""
+    """Triangle pairs across each edge: pairs #E by 2 triangles, edges #E by 2 vertices, length;
+    tri_edges (#F by 3, filled by :func:`triangle_edges`) the edge of each triangle's half-edges."""
     pairs: np.ndarray
     edges: np.ndarray
     length: np.ndarray
+    tri_edges: np.ndarray | None = None
 
 
 def adjacency(v, f) -> Adjacency:
@@ -221,12 +223,24 @@ def _half_edge_pairs(he, adj: Adjacency, nv: int):
     return by_key[np.searchsorted(ekey[by_key], hkey)]
 
 
+def _half_edges(f):
+    """Each triangle's half-edges (#F by 3 by 2): (v0, v1), (v1, v2), (v2, v0)."""
+    return np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)
+
+
+def triangle_edges(adj: Adjacency, f):
+    """The adjacency pair (edge index) of each triangle's half-edges (#F by 3), computed once per
+    adjacency (the repairs and the layout analysis of every candidate read it)."""
+    if adj.tri_edges is None:
+        adj.tri_edges = _half_edge_pairs(_half_edges(f), adj, int(f.max()) + 1)
+    return adj.tri_edges
+
+
 def flip_ears(labels, f, adj, rounds=30):
     """A triangle with two edges on the border of one neighbouring chart would map to a zero-area
     triangle (its three vertices on one straight polycube edge): it joins that chart."""
     nt = len(labels)
-    he = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)
-    te = np.sort(_half_edge_pairs(he, adj, int(f.max()) + 1), axis=1)  # each triangle's 3 edges
+    te = np.sort(triangle_edges(adj, f), axis=1)  # each triangle's 3 edges
     for _ in range(rounds):
         chart = charts_of(labels, adj, nt)
         other = np.where(adj.pairs[:, 0][te] == np.arange(nt)[:, None], adj.pairs[:, 1][te], adj.pairs[:, 0][te])
@@ -369,8 +383,8 @@ def analyse(labels, f, adj: Adjacency, nv: int) -> Layout:
             raise LayoutError(f"corner vertex {x} joins charts not on three axes")
         corners[int(x)] = tuple(int(c) for c in cs)
     # chart topology: Euler characteristic and boundary loops
-    he = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)  # #F by 3 by 2
-    pair = _half_edge_pairs(he, adj, nv)
+    he = _half_edges(f)
+    pair = triangle_edges(adj, f)
     p0, p1 = adj.pairs[pair, 0], adj.pairs[pair, 1]
     across = chart[np.where(p0 == np.arange(nt)[:, None], p1, p0)]
     ts, ks = np.nonzero(across != chart[:, None])  # border half-edges, by triangle, then edge
