@@ -330,9 +330,108 @@ impl Graph {
 /// source side.
 pub fn source_side(from_source: &[i64], to_sink: &[i64], arcs: &[(u32, u32, i64)]) -> Vec<bool> {
     assert_eq!(from_source.len(), to_sink.len(), "one terminal capacity of each kind per node");
-    let mut g = Graph::new(from_source, to_sink, arcs);
+    let n = from_source.len();
+    // A node whose terminal preference exceeds all its arcs is on the same side in every
+    // minimum cut: to the source when from_source - to_sink > its outgoing capacity (on the
+    // sink side it would make any cut larger than moving it), to the sink when to_sink -
+    // from_source > its incoming capacity. Fixing it makes an arc between it and a neighbour
+    // one to the neighbour's terminal (or never cut), which may fix that neighbour in turn:
+    // the fixed nodes spread from where the data term is decisive. Only the others go into the
+    // flow: in a labelling move, the triangles near where the labels may change.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Side {
+        Free(u32),
+        Source,
+        Sink,
+    }
+    // margin[i] = (to the source, to the sink); > 0 fixes the node
+    let mut margin: Vec<(i64, i64)> = (0..n).map(|i| (from_source[i] - to_sink[i], to_sink[i] - from_source[i])).collect();
+    let mut start = vec![0u32; n + 1];
+    for &(a, b, c) in arcs {
+        margin[a as usize].0 -= c;
+        margin[b as usize].1 -= c;
+        start[a as usize + 1] += 1;
+        start[b as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut nbr = vec![(0u32, 0i64); start[n] as usize];
+    for &(a, b, c) in arcs {
+        nbr[fill[a as usize] as usize] = (b, c);
+        fill[a as usize] += 1;
+        nbr[fill[b as usize] as usize] = (a, c);
+        fill[b as usize] += 1;
+    }
+    let mut side = vec![Side::Free(0); n];
+    let mut stack: Vec<u32> = Vec::new();
+    let fix = |i: usize, side: &mut Vec<Side>, stack: &mut Vec<u32>, margin: &[(i64, i64)]| {
+        if side[i] == Side::Free(0) {
+            if margin[i].0 > 0 {
+                side[i] = Side::Source;
+                stack.push(i as u32);
+            } else if margin[i].1 > 0 {
+                side[i] = Side::Sink;
+                stack.push(i as u32);
+            }
+        }
+    };
+    for i in 0..n {
+        fix(i, &mut side, &mut stack, &margin);
+    }
+    while let Some(k) = stack.pop() {
+        let to_source = side[k as usize] == Side::Source;
+        for e in start[k as usize]..start[k as usize + 1] {
+            let (j, c) = nbr[e as usize];
+            let j = j as usize;
+            if side[j] == Side::Free(0) {
+                if to_source {
+                    margin[j].0 += c;
+                } else {
+                    margin[j].1 += c;
+                }
+                fix(j, &mut side, &mut stack, &margin);
+            }
+        }
+    }
+    let mut m = 0u32;
+    for s in side.iter_mut() {
+        if let Side::Free(_) = s {
+            *s = Side::Free(m);
+            m += 1;
+        }
+    }
+    let mut fs = Vec::with_capacity(m as usize);
+    let mut ts = Vec::with_capacity(m as usize);
+    for i in 0..n {
+        if let Side::Free(_) = side[i] {
+            fs.push(from_source[i]);
+            ts.push(to_sink[i]);
+        }
+    }
+    let mut kept = Vec::new();
+    for &(a, b, c) in arcs {
+        match (side[a as usize], side[b as usize]) {
+            (Side::Free(x), Side::Free(y)) => kept.push((x, y, c)),
+            // cut exactly when b is on the sink side: an arc from the source
+            (Side::Source, Side::Free(y)) => fs[y as usize] += c,
+            // cut exactly when a is on the source side: an arc to the sink
+            (Side::Free(x), Side::Sink) => ts[x as usize] += c,
+            // never cut, or always cut (a constant)
+            _ => {}
+        }
+    }
+    let mut g = Graph::new(&fs, &ts, &kept);
     g.max_flow();
-    g.source_side()
+    let reduced = g.source_side();
+    side.iter()
+        .map(|s| match *s {
+            Side::Free(x) => reduced[x as usize],
+            Side::Source => true,
+            Side::Sink => false,
+        })
+        .collect()
 }
 
 #[cfg(test)]
