@@ -118,7 +118,7 @@ def main():
     ap.add_argument("--choose", choices=("first", "least_distorted"), default="first",
                     help="how the automatic polycube is chosen among the labellings (build_curved_polycube)")
     args = ap.parse_args()
-    # Untimed warm-up: the first polycube build of a process imports OR-Tools, SciPy's optimisers
+    # Untimed warm-up: the first polycube build of a process imports SciPy's optimisers
     # and solvers (about 0.6 s, which the first solid's time would carry; the genus-0
     # references run last, warm).
     v, f, _ = toroid_torus(2)
