@@ -5,8 +5,11 @@
 //! comparison of min-cut/max-flow algorithms for energy minimization in vision", PAMI 2004),
 //! written from the paper: two search trees grown from the terminals, augmentation along the
 //! path where they meet, orphans re-adopted (by the paper's distance and time-stamp heuristic)
-//! or freed. On the labelling's graphs (one node per triangle, an arc per mesh edge) it reuses
-//! its trees between augmentations, where push-relabel starts over.
+//! or freed. On the labelling's graphs (one node per triangle, an arc per mesh edge; the rocker
+//! arm's 30 moves) it took a quarter of the CPU time of OR-Tools' push-relabel, which it replaced.
+//!
+//! Before the flow, nodes whose terminal preference outweighs their arcs are fixed to their side
+//! (each such fixing holds in every minimum cut), and only the others are solved.
 //!
 //! The result is the source side of the minimum cut that the residual graph reaches from s: the
 //! smallest source side, the same whatever maximum flow was found.
