@@ -3,7 +3,7 @@
 The labelling route of PolyCut / Evocube, written from their papers: the solid is turned so that
 its normals are near the axes (an orientation search), each triangle gets one of the labels
 +x, -x, +y, -y, +z, -z (0..5: axis = label // 2, side = +1 for even labels) by a graph cut
-(alpha-expansion, each move one s-t max-flow, OR-Tools' Apache-2.0 ``SimpleMaxFlow``), with
+(alpha-expansion, each move one s-t min cut by the core's max-flow, ``param/min_cut.rs``), with
 
     data term       (A_t / mean A) (1 - n_t . d_label)
     smoothness      beta (edge length / mean length) between different labels on different axes,
@@ -76,10 +76,12 @@ def align_rotation(v, f, samples: int = 400, seed: int = 0):
 
 @dataclass
 class Adjacency:
-    """Triangle pairs across each edge: pairs #E by 2 triangles, edges #E by 2 vertices, length."""
+    """Triangle pairs across each edge: pairs #E by 2 triangles, edges #E by 2 vertices, length;
+    tri_edges (#F by 3, filled by :func:`triangle_edges`) the edge of each triangle's half-edges."""
     pairs: np.ndarray
     edges: np.ndarray
     length: np.ndarray
+    tri_edges: np.ndarray | None = None
 
 
 def adjacency(v, f) -> Adjacency:
@@ -121,24 +123,22 @@ def energy(labels, data, adj, w, opposite, axes=AXES):
                                                                     w, opposite, axes).sum()
 
 
-def _source_side(tails, heads, caps, s, t):
-    """The nodes on the source side of the minimum s-t cut (those the residual graph of a maximum
-    flow reaches from s: the smallest such side, the same whatever flow is found), by OR-Tools'
-    push-relabel max-flow (Apache-2.0; scipy's Dinic took 0.16 s a move on 20k triangles)."""
-    from ortools.graph.python import max_flow
+def _source_side(unary_s, unary_t, i, j, pw):
+    """Whether each node is on the source side of the minimum s-t cut that the residual graph of
+    a maximum flow reaches from s (the smallest source side, the same whatever flow is found):
+    node k has capacity unary_s[k] from s and unary_t[k] to t, arc i -> j capacity pw (all
+    integers >= 0). The core's Boykov-Kolmogorov max-flow (``param/min_cut.rs``): the rocker
+    arm's 30 moves (20k triangles) took 0.20 s of CPU against OR-Tools' push-relabel's 0.76 s,
+    with the same cuts."""
+    from . import _core
 
-    g = max_flow.SimpleMaxFlow()
-    g.add_arcs_with_capacity(tails.astype(np.int32), heads.astype(np.int32), caps)
-    status = g.solve(s, t)
-    if status != g.OPTIMAL:
-        raise RuntimeError(f"the graph cut's max-flow failed (OR-Tools status {status})")
-    return np.asarray(g.get_source_side_min_cut(), dtype=np.int64)
+    keep = pw > 0
+    return _core.min_cut_source_side(unary_s, unary_t, i[keep], j[keep], pw[keep])
 
 
 def _expand(labels, alpha, data, adj, w, opposite, scale, axes=AXES):
     """One alpha-expansion move by an s-t min cut (node in the source set keeps its label)."""
     nt = len(labels)
-    s, t = nt, nt + 1
     i, j = adj.pairs[:, 0], adj.pairs[:, 1]
     li, lj = labels[i], labels[j]
     al = np.full_like(li, alpha)
@@ -157,15 +157,12 @@ def _expand(labels, alpha, data, adj, w, opposite, scale, axes=AXES):
     unary0 -= m
     unary1 -= m
     pw = np.maximum(e01 + e10 - e00, 0)
-    rows = np.concatenate([np.full(nt, s), np.arange(nt), i])
-    cols = np.concatenate([np.arange(nt), np.full(nt, t), j])
-    caps = np.concatenate([unary1, unary0, pw])
-    cap = np.minimum(np.round(caps * scale), 2**30).astype(np.int64)
-    keep = cap > 0
-    in_source = np.zeros(nt + 2, bool)
-    in_source[_source_side(rows[keep], cols[keep], cap[keep], s, t)] = True
+    def integer(c):
+        return np.minimum(np.round(c * scale), 2**30).astype(np.int64)
+
+    in_source = _source_side(integer(unary1), integer(unary0), i.astype(np.int64), j.astype(np.int64), integer(pw))
     new = labels.copy()
-    new[~in_source[:nt]] = alpha
+    new[~in_source] = alpha
     return new
 
 
@@ -226,12 +223,24 @@ def _half_edge_pairs(he, adj: Adjacency, nv: int):
     return by_key[np.searchsorted(ekey[by_key], hkey)]
 
 
+def _half_edges(f):
+    """Each triangle's half-edges (#F by 3 by 2): (v0, v1), (v1, v2), (v2, v0)."""
+    return np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)
+
+
+def triangle_edges(adj: Adjacency, f):
+    """The adjacency pair (edge index) of each triangle's half-edges (#F by 3), computed once per
+    adjacency (the repairs and the layout analysis of every candidate read it)."""
+    if adj.tri_edges is None:
+        adj.tri_edges = _half_edge_pairs(_half_edges(f), adj, int(f.max()) + 1)
+    return adj.tri_edges
+
+
 def flip_ears(labels, f, adj, rounds=30):
     """A triangle with two edges on the border of one neighbouring chart would map to a zero-area
     triangle (its three vertices on one straight polycube edge): it joins that chart."""
     nt = len(labels)
-    he = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)
-    te = np.sort(_half_edge_pairs(he, adj, int(f.max()) + 1), axis=1)  # each triangle's 3 edges
+    te = np.sort(triangle_edges(adj, f), axis=1)  # each triangle's 3 edges
     for _ in range(rounds):
         chart = charts_of(labels, adj, nt)
         other = np.where(adj.pairs[:, 0][te] == np.arange(nt)[:, None], adj.pairs[:, 1][te], adj.pairs[:, 0][te])
@@ -374,8 +383,8 @@ def analyse(labels, f, adj: Adjacency, nv: int) -> Layout:
             raise LayoutError(f"corner vertex {x} joins charts not on three axes")
         corners[int(x)] = tuple(int(c) for c in cs)
     # chart topology: Euler characteristic and boundary loops
-    he = np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1)  # #F by 3 by 2
-    pair = _half_edge_pairs(he, adj, nv)
+    he = _half_edges(f)
+    pair = triangle_edges(adj, f)
     p0, p1 = adj.pairs[pair, 0], adj.pairs[pair, 1]
     across = chart[np.where(p0 == np.arange(nt)[:, None], p1, p0)]
     ts, ks = np.nonzero(across != chart[:, None])  # border half-edges, by triangle, then edge
