@@ -268,6 +268,9 @@ fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
     if let Some(x) = var("NEWTON_IT") {
         o.sus.newton.max_iterations = x as usize;
     }
+    if let Some(x) = var("REFINE_FRACTION") {
+        o.refine_fraction = x;
+    }
     if let Some(x) = var("POLISH_SWEEPS") {
         o.polish_sweeps = x as usize;
     }

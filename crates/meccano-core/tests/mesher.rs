@@ -302,6 +302,33 @@ fn a_length_tolerance_bounds_the_distance_to_the_surface_both_ways_and_keeps_the
     }
 }
 
+/// `refine_fraction`: the refinement meets that fraction of a length tolerance (more elements),
+/// the exact bound after SUS still holds at the full tolerance, and a fraction outside (0, 1] is
+/// refused before any work.
+#[test]
+fn a_refinement_to_a_fraction_of_the_length_tolerance_refines_more_and_keeps_the_full_bound() {
+    use meccano_core::param::parameterize;
+    let (v, f) = bumpy().triangulate(12);
+    let map = parameterize(&v, &f, &Default::default()).unwrap();
+    let diag = meccano_core::geometry::bbox_diagonal(&v);
+    let rel = 1e-2;
+    let go = |refine_fraction: f64| mesh_solid(&map, &v, &f, &MeshOptions { tolerance: Tolerance::LengthRelative(rel), min_level: 6, refine_fraction, ..MeshOptions::default() }, &mut |_, _, _| {});
+    let (full, half) = (go(1.0).unwrap(), go(0.5).unwrap());
+    assert!(full.adapt.max_distance > 0.5 * rel * diag, "the test needs a tolerance the full refinement uses: {}", full.adapt.max_distance / diag);
+    assert!(half.adapt.max_distance <= 0.5 * rel * diag, "refined to {} of the diagonal", half.adapt.max_distance / diag);
+    assert!(half.tets.len() > full.tets.len(), "{} vs {} tets", half.tets.len(), full.tets.len());
+    for m in [&full, &half] {
+        assert_eq!(m.report.quality.inverted, 0);
+        assert!(m.hausdorff_bound <= rel * diag * (1.0 + 1e-12), "bound {} > {}", m.hausdorff_bound, rel * diag);
+    }
+    for bad in [0.0, -0.5, 1.5, f64::NAN] {
+        match go(bad) {
+            Err(meccano_core::MeccanoError::InvalidInput(msg)) => assert!(msg.contains("fraction"), "{msg}"),
+            other => panic!("fraction {bad}: expected InvalidInput, got {:?}", other.map(|m| m.tets.len())),
+        }
+    }
+}
+
 #[test]
 fn a_refinement_past_its_element_budget_stops_with_the_budget_error() {
     let map = bumpy();

@@ -55,6 +55,11 @@ pub struct MeshOptions {
     /// boundary kept within the distance bound it has then (0: none, the default). They raise
     /// the quality at a cost in time (docs/parts/mesher.md).
     pub polish_sweeps: usize,
+    /// With a length tolerance: the refinement brings every boundary face within this fraction
+    /// of it, and SUS's slides may use the rest (a slide is refused only beyond the full
+    /// tolerance). 1 refines to the tolerance itself, so the slides have no room where the
+    /// refinement stopped just below it. In (0, 1]; d(T) ignores it.
+    pub refine_fraction: f64,
 }
 
 /// How many times the first map's elements a later cube orientation's refinement may build:
@@ -85,6 +90,7 @@ impl Default for MeshOptions {
             max_leaves: usize::MAX,
             sus,
             polish_sweeps: 0,
+            refine_fraction: 1.0,
         }
     }
 }
@@ -366,13 +372,18 @@ pub fn mesh_solid(map: &dyn BoundaryMap, surface_v: &[Point3], surface_f: &[[u32
     let mut times = StageTimes::default();
     let diagonal = bbox_diagonal(surface_v);
     let eps = opts.tolerance.absolute(diagonal)?;
+    if !(opts.refine_fraction > 0.0 && opts.refine_fraction <= 1.0) {
+        return Err(MeccanoError::InvalidInput(format!("the refinement's fraction of the tolerance must be in (0, 1], got {}", opts.refine_fraction)));
+    }
+    // The refinement's target: a fraction of a length tolerance, so the slides keep some room.
+    let refine_eps = if opts.tolerance.is_length() { eps * opts.refine_fraction } else { eps };
 
     // The map's meccano (the cube, or a polycube), 6 Kuhn tetrahedra per cube, refinement
     // until d(T) <= eps.
     let t = Instant::now();
     let cube = Polycube::new(map.domain().cubes())?;
     let mut forest = cube.forest();
-    let adapt_opts = AdaptOptions { min_level: uniform_levels(opts.min_level, map.domain().cubes()), ..opts.adapt(eps) };
+    let adapt_opts = AdaptOptions { min_level: uniform_levels(opts.min_level, map.domain().cubes()), ..opts.adapt(refine_eps) };
     let index = ErrorIndex::new(map);
     let mut adapt = refine_to_tolerance(&mut forest, map, &index, &adapt_opts, &mut |r, n| progress("refine", r, n))?;
     if adapt.over_budget {
