@@ -58,7 +58,8 @@ fn main() {
     let opts = options_from_env(eps_rel, min_level);
     if std::env::var("PIPELINE").is_ok() {
         let t = Instant::now();
-        drop(map);
+        // BOUND_SLACK: keep the map to measure each boundary face's e(F) against the tolerance.
+        let slack_map = std::env::var("BOUND_SLACK").is_ok().then_some(map);
         match meccano_core::mesher::pipeline::mesh_surface(&s.v, &s.f, &popts, &opts, &mut |_, _, _| {}) {
             Ok(o) => {
                 let (_, pinv) = meccano_core::geometry::quality::mesh_quality(&o.parametric, &o.tets);
@@ -91,6 +92,9 @@ fn main() {
                 for ((nb, edge), (all, bad, sum)) in &table {
                     println!("  {nb} boundary vertices, max cube planes {edge}: {all} tets, {bad} below 0.3, mean q1 {:.3}", sum / *all as f64);
                 }
+                if let (Some(map), Some(rel)) = (&slack_map, opts.tolerance.is_length().then(|| match opts.tolerance { Tolerance::LengthRelative(r) => r, _ => f64::NAN })) {
+                    bound_slack(map, &o, rel * o.diagonal, &qual);
+                }
                 println!(
                 "pipeline: {} tets, inverted {}, min q1 {:.4}, mean q1 {:.4}, <0.3 {:.2}%, retries {}, sweeps {}, hausdorff {:?} / {:.1}, {:.1} s (sus {:.1} s), parametric inverted {}, orientation rank {} (distortion {:.3})",
                 o.tets.len(), o.report.quality.inverted, o.report.quality.q1.min, o.report.quality.q1.mean, 100.0 * o.report.quality.q1.below[2].1 as f64 / o.tets.len() as f64, o.untangle_retries, o.sus_sweeps, o.hausdorff, o.diagonal, t.elapsed().as_secs_f64(), o.times.sus, pinv.iter().filter(|&&b| b).count(), o.orientation_rank, o.mean_conformal_distortion
@@ -104,6 +108,31 @@ fn main() {
     let eps = opts.tolerance.absolute(diag).unwrap();
     let mut forest = Polycube::new(&[[0, 0, 0]]).unwrap().forest();
     let index = ErrorIndex::new(&map);
+    if std::env::var("QUALITY_RETRY").is_ok() {
+        // With the length bound in SUS: refine the leaves of the elements below q1 0.3 that
+        // touch the boundary, three bisections, meet the tolerance again, map again.
+        let bound = opts.tolerance.is_length().then_some(eps * 1.0);
+        let adapt = opts.adapt(eps * opts.refine_fraction);
+        refine_to_tolerance(&mut forest, &map, &index, &adapt, &mut |_, _| {}).unwrap();
+        for round in 0..4 {
+            let a = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &index, bound, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
+            let (qual, _) = meccano_core::geometry::quality::mesh_quality(&a.outcome.points, &a.tets);
+            let mean = qual.iter().map(|q| q.q1).sum::<f64>() / qual.len() as f64;
+            let min = qual.iter().map(|q| q.q1).fold(1.0, f64::min);
+            let mut bad: Vec<u32> = (0..a.tets.len()).filter(|&t| qual[t].q1 < 0.3 && a.tets[t].iter().any(|&v| a.boundary[v as usize])).map(|t| a.leaf_of_tet[t]).collect();
+            bad.sort_unstable();
+            bad.dedup();
+            let interior_bad = (0..a.tets.len()).filter(|&t| qual[t].q1 < 0.3 && !a.tets[t].iter().any(|&v| a.boundary[v as usize])).count();
+            println!("quality retry {round}: {} tets, inverted {}, min q1 {min:.4}, mean q1 {mean:.4}, boundary leaves below 0.3: {}, interior elements below 0.3: {interior_bad}", a.tets.len(), a.outcome.log.last().unwrap().inverted, bad.len());
+            bad.retain(|&e| forest.is_leaf(e));
+            if bad.is_empty() {
+                break;
+            }
+            forest.refine_times(&bad, 3, &mut ()).unwrap();
+            refine_to_tolerance(&mut forest, &map, &index, &meccano_core::mesher::adapt::AdaptOptions { min_level: 0, ..adapt }, &mut |_, _| {}).unwrap();
+        }
+        return;
+    }
     refine_to_tolerance(&mut forest, &map, &index, &opts.adapt(eps), &mut |_, _| {}).unwrap();
     let t = Instant::now();
     let attempt = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &index, None, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
@@ -313,5 +342,28 @@ fn triangle_quality_by_face(map: &dyn meccano_core::param::boundary_map::Boundar
     }
     for (k, s) in stats.iter().enumerate().filter(|(_, s)| s[0] + s[2] > 0.0) {
         println!("  cube face {k}: {} triangles, mean shape mapped {:.3}, after SUS {:.3}", s[0], s[1] / s[0].max(1.0), s[3] / s[2].max(1.0));
+    }
+}
+
+/// How much room the length bound leaves the slides: e(F) / tolerance over the boundary faces,
+/// and for the worst elements the tightest face at their boundary nodes.
+fn bound_slack(map: &dyn meccano_core::param::boundary_map::BoundaryMap, o: &meccano_core::mesher::pipeline::MeshOutput, tol: f64, qual: &[meccano_core::geometry::quality::TetQuality]) {
+    let index = ErrorIndex::new(map);
+    let faces = boundary_faces(&o.tets);
+    let e: Vec<f64> = faces.iter().map(|f| index.face_error(f.map(|v| o.unit[v as usize]), f.map(|v| o.points[v as usize])).unwrap() / tol).collect();
+    let edges = [0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 1.0, f64::INFINITY];
+    let counts: Vec<usize> = edges.windows(2).map(|w| e.iter().filter(|&&x| x >= w[0] && x < w[1]).count()).collect();
+    println!("bound slack: {} boundary faces, e(F)/tol in [0,.5) [.5,.8) [.8,.9) [.9,.95) [.95,.99) [.99,1) >=1: {:?}, max {:.6}", faces.len(), counts, e.iter().copied().fold(0.0, f64::max));
+    let mut at_node = vec![0.0f64; o.points.len()];
+    for (f, &x) in faces.iter().zip(&e) {
+        for &v in f {
+            at_node[v as usize] = at_node[v as usize].max(x);
+        }
+    }
+    let mut order: Vec<usize> = (0..o.tets.len()).collect();
+    order.sort_by(|&a, &b| qual[a].q1.total_cmp(&qual[b].q1));
+    for &t in order.iter().take(15) {
+        let tight: Vec<String> = o.tets[t].iter().map(|&v| if o.boundary[v as usize] { format!("{:.2}", at_node[v as usize]) } else { "-".into() }).collect();
+        println!("  q1 {:.3}: tightest face at each boundary node, e(F)/tol {tight:?}", qual[t].q1);
     }
 }
