@@ -113,8 +113,16 @@ fn main() {
         // touch the boundary, three bisections, meet the tolerance again, map again.
         let bound = opts.tolerance.is_length().then_some(eps * 1.0);
         let adapt = opts.adapt(eps * opts.refine_fraction);
-        refine_to_tolerance(&mut forest, &map, &index, &adapt, &mut |_, _| {}).unwrap();
-        for round in 0..4 {
+        // UNION_EPS_REL: d(T) to that tolerance first, then the length test on the same forest
+        // (a face is then within both).
+        if let Ok(x) = std::env::var("UNION_EPS_REL") {
+            let vol = x.parse::<f64>().unwrap() * diag.powi(3);
+            let by_volume = meccano_core::mesher::adapt::AdaptOptions { bound: meccano_core::mesher::adapt::FaceBound::Volume(vol), ..adapt };
+            refine_to_tolerance(&mut forest, &map, &index, &by_volume, &mut |_, _| {}).unwrap();
+        }
+        refine_to_tolerance(&mut forest, &map, &index, &meccano_core::mesher::adapt::AdaptOptions { min_level: if std::env::var("UNION_EPS_REL").is_ok() { 0 } else { adapt.min_level }, ..adapt }, &mut |_, _| {}).unwrap();
+        let rounds: usize = std::env::var("QUALITY_ROUNDS").map_or(4, |r| r.parse().unwrap());
+        for round in 0..rounds {
             let a = map_and_untangle(&map, &forest, &opts, SlideGuard::CubeFaces, &index, bound, &mut StageTimes::default(), &mut |_, _, _| {}).unwrap();
             let (qual, _) = meccano_core::geometry::quality::mesh_quality(&a.outcome.points, &a.tets);
             let mean = qual.iter().map(|q| q.q1).sum::<f64>() / qual.len() as f64;
