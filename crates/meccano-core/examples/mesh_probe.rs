@@ -43,7 +43,13 @@ fn main() {
     if let Ok(r) = std::env::var("ORIENTATIONS") {
         popts.orientations_solved = r.parse().unwrap();
     }
+    if let Ok(r) = std::env::var("MAP_STRETCH_ITERATIONS") {
+        popts.stretch_iterations = r.parse().unwrap();
+    }
     let map = parameterize(&s.v, &s.f, &popts).unwrap();
+    if let Some(r) = &map.stats.stretch {
+        println!("stretch reweighting {:.2}s: L2 stretch per patch {:?} -> {:?}, iterations kept {:?}", map.stats.seconds_stretch, r.before.map(|x| (x * 100.0).round() / 100.0), r.after.map(|x| (x * 100.0).round() / 100.0), r.kept);
+    }
     for d in map.distortion() {
         println!("labelling {} patch {:?}: area {:.3} conformal q50 {:.2} mean {:.2} q99 {:.1}; area ratio min {:.1e} q01 {:.1e} q50 {:.2}", map.stats.labelling, d.face, d.area_fraction, d.conformal.q50, d.conformal.mean, d.conformal.q99, d.area_ratio.min, d.area_ratio.q01, d.area_ratio.q50);
     }

@@ -72,6 +72,12 @@ pub fn parameterize_patches(d: &Decomposition, weights: &[Weights; 6]) -> Result
 /// Solves patch `face` for its interior vertices: returns (vertex, frame coordinates) pairs.
 /// uvw: boundary positions (#V' by 3; NaN for interior vertices).
 pub fn solve_patch(d: &Decomposition, uvw: &[Point3], face: Face, weights: Weights) -> Result<Vec<(u32, [f64; 2])>> {
+    solve_patch_scaled(d, uvw, face, weights, None)
+}
+
+/// [`solve_patch`] with each weight w_ij multiplied by `scale[j]` (#V', positive and finite),
+/// which keeps the weights positive and so the map one-to-one ([`super::stretch`] uses it).
+pub fn solve_patch_scaled(d: &Decomposition, uvw: &[Point3], face: Face, weights: Weights, scale: Option<&[f64]>) -> Result<Vec<(u32, [f64; 2])>> {
     let tris: Vec<usize> = (0..d.f.len()).filter(|&t| d.label[t] == face).collect();
     // Interior vertices: not on any corner or curve.
     let mut local = vec![u32::MAX; d.v.len()];
@@ -107,6 +113,7 @@ pub fn solve_patch(d: &Decomposition, uvw: &[Point3], face: Face, weights: Weigh
                 }
                 Weights::Uniform => (0.5, 0.5),
             };
+            let (wj, wm) = scale.map_or((wj, wm), |sc| (wj * sc[j as usize], wm * sc[m as usize]));
             if !(wj.is_finite() && wm.is_finite() && wj > 0.0 && wm > 0.0) {
                 return Err(MeccanoError::InvalidInput(format!(
                     "mean value weights undefined at vertex {i} (triangle {} has a zero-length edge or angle)", d.parent[t])));

@@ -25,6 +25,7 @@ pub mod polycube_map;
 pub mod shapes;
 pub mod sparse_lu;
 pub mod sphere;
+pub mod stretch;
 pub mod topology;
 pub mod validate;
 
@@ -77,6 +78,9 @@ pub struct ParamOptions {
     /// Which of the solved maps, by increasing distortion (0: the least distorted). The
     /// mesher takes the next one when a map leaves elements it cannot untangle.
     pub orientation_rank: usize,
+    /// Stretch-minimising reweightings of the chosen map's patches ([`stretch`]; 0: the mean
+    /// value map as solved).
+    pub stretch_iterations: usize,
 }
 
 impl Default for ParamOptions {
@@ -90,6 +94,7 @@ impl Default for ParamOptions {
             labellings: vec![Labelling::TutteSphere, Labelling::Flow, Labelling::Central],
             orientations_solved: 6,
             orientation_rank: 0,
+            stretch_iterations: 0,
         }
     }
 }
@@ -121,6 +126,9 @@ pub struct ParamStats {
     /// (thread time: the orientations run in parallel, so this can exceed `seconds_patches`).
     pub seconds_solve: f64,
     pub seconds_index: f64,
+    /// The stretch reweighting's outcome (when asked) and its time.
+    pub stretch: Option<stretch::StretchReport>,
+    pub seconds_stretch: f64,
 }
 
 /// A validated one-to-one map between a surface and the boundary of a cube.
@@ -231,7 +239,19 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     stats.rejected_labellings = d.rejected;
     stats.mean_conformal_distortion = score;
     stats.uniform_fallback = solved.uniform_fallback;
-    let (uvw, checks) = (solved.uvw, solved.checks);
+    let (mut uvw, mut checks) = (solved.uvw, solved.checks);
+    if opts.stretch_iterations > 0 {
+        let t = Instant::now();
+        let weights = [0u8, 1, 2, 3, 4, 5].map(|face| if stats.uniform_fallback.contains(&face) { Weights::Uniform } else { Weights::MeanValue });
+        let dhe = topology::HalfEdges::new(d.v.len(), &d.f)?;
+        let (reweighted, reweighted_checks, report) = stretch::reduce_stretch(&d, &dhe, &uvw, &weights, opts.stretch_iterations)?;
+        // Each kept iterate was validated patch by patch; the whole is checked again before use.
+        if reweighted_checks.iter().all(|c| c.is_bijective()) {
+            (uvw, checks) = (reweighted, reweighted_checks);
+        }
+        stats.stretch = Some(report);
+        stats.seconds_stretch = t.elapsed().as_secs_f64();
+    }
 
     let (origin, edge) = placement(v, f, &opts.cube)?;
     let t4 = Instant::now();

@@ -236,3 +236,44 @@ fn the_least_distorted_orientation_is_kept() {
     let overall = m.distortion()[6].conformal.mean;
     assert!((overall - best.0).abs() < 0.2 * best.0, "{overall} vs {}", best.0);
 }
+
+#[test]
+fn the_l2_stretch_of_a_similarity_is_its_inverse_scale() {
+    // The square triangle (0,0),(1,0),(0,1) onto a surface triangle twice as large, rotated.
+    let x = [[0.0, 0.0, 1.0], [0.0, 2.0, 1.0], [-2.0, 0.0, 1.0]];
+    let (s2, area) = stretch::l2_stretch_squared(x, [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]);
+    assert!((s2 - 4.0).abs() < 1e-12 && (area - 0.5).abs() < 1e-15, "{s2} {area}");
+    // Squeezing the square's triangle 100 times in one direction raises the stretch.
+    let (squeezed, _) = stretch::l2_stretch_squared(x, [[0.0, 0.0], [1.0, 0.0], [0.0, 0.01]]);
+    assert!(squeezed > 1000.0 * s2);
+}
+
+/// The thin neck of the dumbbell is squeezed by the mean value map; the reweighting must
+/// unsqueeze it and keep the map exactly one-to-one with a working Pi.
+#[test]
+fn stretch_reweighting_unsqueezes_a_thin_neck_and_stays_one_to_one() {
+    let (v, f) = surface("dumbbell");
+    let plain = parameterize(&v, &f, &ParamOptions::default()).unwrap();
+    assert!(plain.stats.stretch.is_none());
+    let m = parameterize(&v, &f, &ParamOptions { stretch_iterations: 3, ..Default::default() }).unwrap();
+    assert!(m.is_bijective(), "{:?}", m.checks);
+    let r = m.stats.stretch.clone().unwrap();
+    let worst = |s: &[f64; 6]| s.iter().cloned().fold(0.0, f64::max);
+    let (q_plain, q_new) = (plain.distortion().last().unwrap().area_ratio.q01, m.distortion().last().unwrap().area_ratio.q01);
+    println!("dumbbell: L2 stretch per patch {:?} -> {:?}, kept {:?}; area ratio q01 {q_plain:.2e} -> {q_new:.2e}", r.before, r.after, r.kept);
+    for k in 0..6 {
+        assert!(r.after[k] <= r.before[k]);
+        assert!((patch_stretch_of(&m, k as u8) - r.after[k]).abs() <= 1e-9 * r.after[k]);
+    }
+    assert!(worst(&r.after) < 0.9 * worst(&r.before), "{:?} -> {:?}", r.before, r.after);
+    assert!(q_new > 2.0 * q_plain, "area ratio q01 {q_plain:e} -> {q_new:e}");
+    let diag = diagonal(&v);
+    let (back, _) = m.pi(&m.cube_points()[..m.n_input]).unwrap();
+    let err = v.iter().zip(&back).map(|(a, b)| norm(sub(*a, *b))).fold(0.0, f64::max);
+    assert!(err <= 1e-9 * diag, "round trip {err:e}");
+}
+
+fn patch_stretch_of(m: &CubeMap, face: u8) -> f64 {
+    let d = patches::Decomposition { v: m.v.clone(), f: m.f.clone(), parent: m.parent.clone(), label: m.label.clone(), corners: m.corners, curves: Vec::new(), rotation: m.rotation, splits: 0, rejected: 0 };
+    stretch::patch_stretch(&d, &m.uvw, face)
+}
