@@ -5,7 +5,7 @@
 //! (quality by kind of element, parametric validity). `GRID_ONLY=1` stops after the folded-grid
 //! counts; `FILL_HOLES=1` closes holes first. Options, default as in `MeshOptions`:
 //! SAMPLE_RATIO, MAX_LEVEL, MAX_ANGLE, SUS_EPS, SUS_TOL, SUS_SWEEPS, SUS_STALL, SUS_POWER,
-//! SUS_WAKE, SUS_KAPPA (condition-number objective), POLISH_SWEEPS, NEWTON_IT, MAP_ATTEMPTS,
+//! SUS_WAKE, SUS_KAPPA (condition-number objective), POLISH_SWEEPS, COARSE_FROM, NEWTON_IT, MAP_ATTEMPTS,
 //! LABELLING
 //! (flow | tutte | central: the only labelling tried), ORIENTATIONS (solved), ORIENTATION_RANK.
 use meccano_core::bisection::Polycube;
@@ -267,6 +267,9 @@ fn options_from_env(eps_rel: f64, min_level: u32) -> MeshOptions {
     }
     if let Some(x) = var("NEWTON_IT") {
         o.sus.newton.max_iterations = x as usize;
+    }
+    if let Some(x) = var("COARSE_FROM") {
+        o.coarse_start_from = x as u32;
     }
     if let Some(x) = var("POLISH_SWEEPS") {
         o.polish_sweeps = x as usize;

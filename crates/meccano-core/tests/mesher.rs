@@ -364,3 +364,32 @@ fn polish_raises_mean_quality_and_keeps_the_bound_the_boundary_and_the_parameter
     assert_eq!(one.points, polished.points);
     assert_eq!(one.parametric, polished.parametric);
 }
+
+/// A fine uniform mesh whose inner nodes start from the coarser mesh untangled first: the
+/// harmonic relocation's fold is undone there, so far fewer elements are inverted after the
+/// mapping than when the relocation starts from the cube, the mesh is valid and 1 thread = 2.
+#[test]
+fn a_coarse_start_leaves_fewer_elements_inverted_after_the_mapping() {
+    let map = StarShapedMap {
+        center: [0.3, -0.2, 0.1],
+        semi_axes: [2.4, 0.9, 0.5],
+        bumps: vec![(0.15, [3.0, 0.0, 2.0]), (0.1, [0.0, 4.0, -1.0])],
+        cube_edge: 0.8,
+    };
+    let (v, f) = map.triangulate(24);
+    let level = 12;
+    let mesh = |coarse_start_from: u32, threads: usize| {
+        let opts = MeshOptions { tolerance: Tolerance::Relative(1e-4), min_level: level, coarse_start_from, ..MeshOptions::default() };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| mesh_solid(&map, &v, &f, &opts, &mut |_, _, _| {}))
+    };
+    let direct = mesh(u32::MAX, 2).expect("meshes from the cube");
+    let started = mesh(level, 2).expect("meshes from the coarse start");
+    println!("inverted after the mapping: {} from the cube, {} from the coarse start; sweeps {} / {}", direct.inverted_after_mapping, started.inverted_after_mapping, direct.sus_sweeps, started.sus_sweeps);
+    assert!(direct.inverted_after_mapping > 0, "the relocation from the cube folds this solid");
+    assert!(3 * started.inverted_after_mapping < direct.inverted_after_mapping, "{} vs {}", started.inverted_after_mapping, direct.inverted_after_mapping);
+    check_mesh(&map, &started);
+    let one = mesh(level, 1).unwrap();
+    assert_eq!(one.points, started.points);
+    assert_eq!(one.tets, started.tets);
+}

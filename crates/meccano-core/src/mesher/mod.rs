@@ -10,6 +10,7 @@ pub mod adapt;
 pub mod adaptive_mesh;
 pub mod approximation;
 pub mod chords;
+pub mod coarse_start;
 pub mod length_error;
 pub mod parametric;
 pub mod pipeline;

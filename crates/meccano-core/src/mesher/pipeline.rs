@@ -11,6 +11,7 @@ use super::length_error::ErrorIndex;
 use super::approximation::Tolerance;
 use crate::param::boundary_map::BoundaryMap;
 use super::chords::chord_layer;
+use super::coarse_start::coarse_start;
 use super::parametric::untangle_parametric;
 use super::relocate::harmonic_relocation;
 use super::surface_map::SurfaceMap;
@@ -55,7 +56,16 @@ pub struct MeshOptions {
     /// boundary kept within the distance bound it has then (0: none, the default). They raise
     /// the quality at a cost in time (docs/parts/mesher.md).
     pub polish_sweeps: usize,
+    /// From this uniform level up, the inner nodes start from the mesh 3 levels coarser,
+    /// untangled first ([`super::coarse_start`]): the relocation's fold takes SUS a number of
+    /// sweeps that grows as 1/h (default 15, about 200,000 elements in the cube).
+    pub coarse_start_from: u32,
 }
+
+/// The default of [`MeshOptions::coarse_start_from`]. Nefertiti directly: 50 sweeps to
+/// untangle at uniform level 15 (202k elements), 73 at 16, ~280 at 19, over the 300-sweep cap
+/// at 20.
+pub const COARSE_START_FROM: u32 = 15;
 
 /// How many times the first map's elements a later cube orientation's refinement may build:
 /// a map that needs far more elements than the best-ranked one is no better chance of a valid
@@ -85,6 +95,7 @@ impl Default for MeshOptions {
             max_leaves: usize::MAX,
             sus,
             polish_sweeps: 0,
+            coarse_start_from: COARSE_START_FROM,
         }
     }
 }
@@ -471,14 +482,36 @@ pub fn map_and_untangle(
     times: &mut StageTimes,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Attempt> {
-    let to_user = |q: Point3| map.unit_to_user(q);
     let leaves = forest.leaf_mesh();
-    let forest_leaves = leaves.tets.len();
+    let level = uniform_levels(opts.min_level, map.domain().cubes());
+    map_and_untangle_mesh(map, forest, leaves.points, leaves.tets, leaves.leaf_ids, level, opts, guard, index, bound, times, progress)
+}
+
+/// [`map_and_untangle`] on a mesh of forest elements: `points` their unit-cube nodes, `tets`
+/// their positively oriented vertices, `ids` their forest element ids, every one a descendant
+/// of the uniform refinement to `level`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn map_and_untangle_mesh(
+    map: &dyn BoundaryMap,
+    forest: &crate::bisection::Forest,
+    points: Vec<Point3>,
+    tets: Vec<[u32; 4]>,
+    ids: Vec<u32>,
+    level: u32,
+    opts: &MeshOptions,
+    guard: SlideGuard,
+    index: &ErrorIndex,
+    bound: Option<f64>,
+    times: &mut StageTimes,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Attempt> {
+    let to_user = |q: Point3| map.unit_to_user(q);
+    let forest_leaves = tets.len();
 
     let t = Instant::now();
-    let layer = chord_layer(&leaves.points, &leaves.tets);
-    let leaf_of_tet: Vec<u32> = layer.leaf_of_tet.iter().map(|&i| leaves.leaf_ids[i as usize]).collect();
-    drop(leaves);
+    let layer = chord_layer(&points, &tets);
+    let leaf_of_tet: Vec<u32> = layer.leaf_of_tet.iter().map(|&i| ids[i as usize]).collect();
+    drop((points, tets, ids));
     let chord_splits = layer.splits.len();
     let (unit, tets) = (layer.points, layer.tets);
     times.chords += t.elapsed().as_secs_f64();
@@ -500,9 +533,13 @@ pub fn map_and_untangle(
 
     // Inner nodes: harmonic extension of the boundary displacement (user-cube positions, so
     // the displacement is in the solid's units).
+    // On a fine uniform mesh they start from the coarser mesh made valid first
+    // ([`coarse_start`]), whose folds SUS undoes in few sweeps.
     let t = Instant::now();
-    let user: Vec<Point3> = unit.iter().map(|&q| to_user(q)).collect();
+    let start = coarse_start(map, forest, &leaf_of_tet, &unit, &tets, level, opts, guard, index, bound, progress)?;
+    let user: Vec<Point3> = start.unwrap_or_else(|| unit.iter().map(|&q| to_user(q)).collect());
     let placed = harmonic_relocation(&user, &tets, &target, &boundary)?;
+    drop(user);
     times.relocate += t.elapsed().as_secs_f64();
     progress("relocate", 1, 1);
 
