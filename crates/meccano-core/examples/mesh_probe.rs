@@ -2,7 +2,7 @@
 //! `cargo run --release --example mesh_probe -- SURFACE.obj [eps_rel] [min_level]`.
 //! One mapping without retries (the sweep log, the boundary faces farthest from the input, the
 //! inverted elements with their kinds of node), or with `PIPELINE=1` the whole `mesh_surface`
-//! (quality by kind of element, parametric validity). `GRID_ONLY=1` stops after the folded-grid
+//! (quality by kind of element, parametric validity). `MEMORY=1` (with `PIPELINE=1`) prints each stage's peak memory; `GRID_ONLY=1` stops after the folded-grid
 //! counts; `FILL_HOLES=1` closes holes first. Options, default as in `MeshOptions`:
 //! SAMPLE_RATIO, MAX_LEVEL, MAX_ANGLE, SUS_EPS, SUS_TOL, SUS_SWEEPS, SUS_STALL, SUS_POWER,
 //! SUS_WAKE, SUS_KAPPA (condition-number objective), POLISH_SWEEPS, COARSE_FROM, NEWTON_IT, MAP_ATTEMPTS,
@@ -59,7 +59,22 @@ fn main() {
     if std::env::var("PIPELINE").is_ok() {
         let t = Instant::now();
         drop(map);
-        match meccano_core::mesher::pipeline::mesh_surface(&s.v, &s.f, &popts, &opts, &mut |_, _, _| {}) {
+        // MEMORY=1: the peak resident memory of each stage (VmHWM, reset at every stage change
+        // through /proc/self/clear_refs), printed as the next stage starts.
+        let memory = std::env::var("MEMORY").is_ok();
+        let mut last_stage = String::from("param");
+        let mut stage_peaks = |stage: &str, _: usize, _: usize| {
+            if memory && stage != last_stage {
+                println!("memory: {last_stage} peak {} MiB, now {} MiB", status_kib("VmHWM") / 1024, status_kib("VmRSS") / 1024);
+                let _ = std::fs::write("/proc/self/clear_refs", "5");
+                last_stage = stage.to_string();
+            }
+        };
+        let result = meccano_core::mesher::pipeline::mesh_surface(&s.v, &s.f, &popts, &opts, &mut stage_peaks);
+        if memory {
+            println!("memory: {last_stage} and the report peak {} MiB", status_kib("VmHWM") / 1024);
+        }
+        match result {
             Ok(o) => {
                 let (_, pinv) = meccano_core::geometry::quality::mesh_quality(&o.parametric, &o.tets);
                 for (t, _) in pinv.iter().enumerate().filter(|(_, &b)| b).take(5) {
@@ -314,4 +329,12 @@ fn triangle_quality_by_face(map: &dyn meccano_core::param::boundary_map::Boundar
     for (k, s) in stats.iter().enumerate().filter(|(_, s)| s[0] + s[2] > 0.0) {
         println!("  cube face {k}: {} triangles, mean shape mapped {:.3}, after SUS {:.3}", s[0], s[1] / s[0].max(1.0), s[3] / s[2].max(1.0));
     }
+}
+
+/// A field of /proc/self/status in KiB (0 if absent).
+fn status_kib(field: &str) -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with(field)).and_then(|l| l.split_whitespace().nth(1)?.parse().ok()))
+        .unwrap_or(0)
 }

@@ -42,11 +42,11 @@ fn mesh_surface<'py>(
     let f = indices::<3>(&faces, "face", v.len())?;
     let opts = mesh_options([eps, eps_rel, max_error, max_error_rel], min_level, max_level, max_sweeps, polish_sweeps, max_elements)?;
     let out = py.detach(|| pipeline::mesh_surface(&v, &f, &Default::default(), &opts, &mut progress_callback(&progress))).map_err(core_err)?;
-    output_dict(py, &out)
+    output_dict(py, out)
 }
 
 /// The mesher's output as the dict both mesh functions return.
-fn output_dict<'py>(py: Python<'py>, out: &pipeline::MeshOutput) -> PyResult<Bound<'py, PyDict>> {
+fn output_dict<'py>(py: Python<'py>, out: pipeline::MeshOutput) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let arr3 = |rows: &[[f64; 3]]| Array2::from_shape_vec((rows.len(), 3), flat(rows)).expect("n by 3");
     d.set_item("points", arr3(&out.points).into_pyarray(py))?;
@@ -93,7 +93,7 @@ fn output_dict<'py>(py: Python<'py>, out: &pipeline::MeshOutput) -> PyResult<Bou
     d.set_item("times", tm)?;
     // A polycube mesh has no surface map to adapt with yet: it is returned without one.
     if out.surface_map.is_some() {
-        let adaptive = AdaptiveMesh::from_pipeline(&out).map_err(core_err)?;
+        let adaptive = AdaptiveMesh::from_pipeline(out).map_err(core_err)?;
         d.set_item("adaptive", Py::new(py, PyAdaptiveMesh { mesh: adaptive })?)?;
     } else {
         d.set_item("adaptive", py.None())?;
@@ -218,7 +218,7 @@ fn mesh_polycube<'py>(
     let (map, out) = py
         .detach(|| pipeline::mesh_polycube(b, &v, &f, &q, PolycubePlacement { origin, edge }, rotation, &opts, &mut progress_callback(&progress)))
         .map_err(core_err)?;
-    let d = output_dict(py, &out)?;
+    let d = output_dict(py, out)?;
     let s = summary_dict(py, &map.boundary)?;
     let (mean, worst) = map.conformal_distortion();
     s.set_item("mean_conformal_distortion", mean)?;

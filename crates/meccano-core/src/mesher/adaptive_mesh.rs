@@ -339,28 +339,32 @@ impl AdaptiveMesh {
         Ok(m)
     }
 
-    /// The adaptable mesh of a pipeline run from a surface ([`super::pipeline::mesh_surface`]).
+    /// The adaptable mesh of a pipeline run from a surface ([`super::pipeline::mesh_surface`]),
+    /// taking the output's forest and arrays rather than copying them (a copy of the forest
+    /// was the largest block alive at the end of a large run).
     /// Errors: an output without its map, or whose tetrahedra are not the forest's leaf mesh
     /// plus chord layer (a pipeline that changed the layer without this module).
-    pub fn from_pipeline(out: &MeshOutput) -> Result<AdaptiveMesh> {
-        let map = out.surface_map.clone().ok_or_else(|| MeccanoError::InvalidInput("the mesher's output has no surface map to adapt with (mesh_solid's caller owns its map)".into()))?;
+    pub fn from_pipeline(out: MeshOutput) -> Result<AdaptiveMesh> {
+        let map = out.surface_map.ok_or_else(|| MeccanoError::InvalidInput("the mesher's output has no surface map to adapt with (mesh_solid's caller owns its map)".into()))?;
         let lay = layout(&out.forest, true);
         if lay.tets != out.tets || lay.keys.len() != out.points.len() {
             return Err(MeccanoError::InvalidInput("the mesher's tetrahedra are not its forest's leaf mesh with the chord layer".into()));
         }
+        drop(out.tets);
         let (origin, edge) = map.cube();
         let unit: Vec<Point3> = (0..out.points.len())
             .map(|i| if out.boundary[i] { out.unit[i] } else { [0, 1, 2].map(|k| (out.parametric[i][k] - origin[k]) / edge) })
             .collect();
+        drop(out.unit);
         let n = out.points.len();
         let mut m = AdaptiveMesh {
-            forest: out.forest.clone(),
+            forest: out.forest,
             map: Some(map),
             frame: None,
-            points: out.points.clone(),
+            points: out.points,
             unit,
-            parametric: out.parametric.clone(),
-            boundary: out.boundary.clone(),
+            parametric: out.parametric,
+            boundary: out.boundary,
             tets: lay.tets,
             leaf_of_tet: lay.leaf_of_tet,
             keys: lay.keys,
