@@ -276,7 +276,7 @@ impl BoundaryMap for RayCastMap {
 /// `CubeMap::pi`.
 impl BoundaryMap for super::CubeMap {
     fn map_point(&self, q: Point3) -> Result<Point3> {
-        Ok(self.map_points(&[q])?[0])
+        self.pi_one(self.to_user(q))
     }
 
     fn map_points(&self, q: &[Point3]) -> Result<Vec<Point3>> {
@@ -300,7 +300,10 @@ impl BoundaryMap for crate::param::polycube_map::PolycubeMap {
     }
 
     fn map_point(&self, q: Point3) -> Result<Point3> {
-        Ok(self.pi(&[q])?.0[0])
+        match self.pi_one(q) {
+            Some((x, _)) => Ok(x),
+            None => Ok(self.pi(&[q])?.0[0]),
+        }
     }
 
     fn map_points(&self, q: &[Point3]) -> Result<Vec<Point3>> {

@@ -354,12 +354,30 @@ impl CubeMap {
     /// within what the coordinates can resolve of a cube far from the origin)
     /// -> surface points #P by 3 and the input triangle holding each (#P).
     pub fn pi(&self, points: &[Point3]) -> Result<(Vec<Point3>, Vec<u32>)> {
-        let q: Vec<Point3> = points.iter().map(|p| [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.edge)).collect();
-        // A cube 1 across at 1e7 has only ~2e-9 of its edge in the coordinates' last bit.
-        let far = self.origin.iter().map(|c| c.abs()).fold(self.edge, f64::max);
-        let tol = 1e-9f64.max(16.0 * f64::EPSILON * far / self.edge);
-        let (x, t) = pi::pi_unit(&self.index, &self.v, &q, tol)?;
+        let q: Vec<Point3> = points.iter().map(|&p| self.to_unit(p)).collect();
+        let (x, t) = pi::pi_unit(&self.index, &self.v, &q, self.pi_tolerance())?;
         Ok((x, t.into_iter().map(|t| self.parent[t as usize]).collect()))
+    }
+
+    /// Pi of one point (user coordinates), as [`CubeMap::pi`] maps it in a batch.
+    pub fn pi_one(&self, point: Point3) -> Result<Point3> {
+        let q = self.to_unit(point);
+        pi::pi_unit_one(&self.index, &self.v, q, self.pi_tolerance())
+            .map(|(x, _)| x)
+            .ok_or(MeccanoError::PointOffCube { index: 0, distance: pi::distance_to_boundary(q) })
+    }
+
+    /// A user point in unit-cube coordinates.
+    #[inline]
+    fn to_unit(&self, p: Point3) -> Point3 {
+        [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.edge)
+    }
+
+    /// How far off the cube boundary a point of Pi may lie, in edge lengths: a cube 1 across at
+    /// 1e7 has only ~2e-9 of its edge in the coordinates' last bit.
+    fn pi_tolerance(&self) -> f64 {
+        let far = self.origin.iter().map(|c| c.abs()).fold(self.edge, f64::max);
+        1e-9f64.max(16.0 * f64::EPSILON * far / self.edge)
     }
 
     /// Distortion per patch (faces 0..6) and overall (last entry).

@@ -292,12 +292,8 @@ pub fn pi_unit(index: &PiIndex, v: &[Point3], q: &[Point3], tol: f64) -> Result<
         .filter_map(|(c, (pc, ic))| {
             for (k, (p, id)) in pc.iter_mut().zip(ic.iter_mut()).enumerate() {
                 let i = c * CHUNK + k;
-                let Some(face) = face_of_point(q[i], tol) else { return Some(i) };
-                let st = cube::to_face(face, q[i]).map(|x| x.clamp(0.0, 1.0));
-                let (t, verts, l) = index.locate(face as u32, st);
-                let [a, b, d] = verts.map(|j| v[j as usize]);
-                *p = [0, 1, 2].map(|k| l[0] * a[k] + l[1] * b[k] + l[2] * d[k]);
-                *id = t;
+                let Some(one) = pi_unit_one(index, v, q[i], tol) else { return Some(i) };
+                (*p, *id) = one;
             }
             None
         })
@@ -306,6 +302,18 @@ pub fn pi_unit(index: &PiIndex, v: &[Point3], q: &[Point3], tol: f64) -> Result<
         return Err(MeccanoError::PointOffCube { index: i, distance: distance_to_boundary(q[i]) });
     }
     Ok((pts, ids))
+}
+
+/// Pi of one unit-cube point (as [`pi_unit`] computes each point of a batch, without its
+/// buffers and threads: the sliding nodes of SUS ask for one point at a time, from inside a
+/// parallel sweep); None if q is off the cube boundary.
+#[inline]
+pub fn pi_unit_one(index: &PiIndex, v: &[Point3], q: Point3, tol: f64) -> Option<(Point3, u32)> {
+    let face = face_of_point(q, tol)?;
+    let st = cube::to_face(face, q).map(|x| x.clamp(0.0, 1.0));
+    let (t, verts, l) = index.locate(face as u32, st);
+    let [a, b, d] = verts.map(|j| v[j as usize]);
+    Some(([0, 1, 2].map(|k| l[0] * a[k] + l[1] * b[k] + l[2] * d[k]), t))
 }
 
 /// Euclidean distance of a unit-cube point to the cube's boundary.

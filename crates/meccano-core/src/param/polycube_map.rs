@@ -129,20 +129,21 @@ impl PolycubeMap {
     /// Pi: polycube points #P by 3 on the boundary (polycube coordinates) -> surface points
     /// #P by 3 and the triangle holding each. Error: the first point off the boundary.
     pub fn pi(&self, points: &[Point3]) -> Result<(Vec<Point3>, Vec<u32>)> {
-        let out: Vec<Option<(Point3, u32)>> = points
-            .par_iter()
-            .map(|&p| {
-                let ch = *self.boundary.charts_near(p, PI_TOLERANCE).first()?;
-                let c = &self.boundary.charts[ch as usize];
-                let (t, verts, l) = self.index.locate(ch, c.to_frame(p));
-                let [a, b, d] = verts.map(|j| self.v[j as usize]);
-                Some(([0, 1, 2].map(|k| l[0] * a[k] + l[1] * b[k] + l[2] * d[k]), t))
-            })
-            .collect();
+        let out: Vec<Option<(Point3, u32)>> = points.par_iter().map(|&p| self.pi_one(p)).collect();
         if let Some(i) = out.iter().position(|o| o.is_none()) {
             return Err(MeccanoError::InvalidInput(format!("Pi: point {i} at {:?} is not on the polycube's boundary", points[i])));
         }
         Ok(out.into_iter().map(|o| o.expect("checked")).unzip())
+    }
+
+    /// Pi of one polycube point: (surface point, triangle), None off the boundary.
+    #[inline]
+    pub fn pi_one(&self, p: Point3) -> Option<(Point3, u32)> {
+        let ch = *self.boundary.charts_near(p, PI_TOLERANCE).first()?;
+        let c = &self.boundary.charts[ch as usize];
+        let (t, verts, l) = self.index.locate(ch, c.to_frame(p));
+        let [a, b, d] = verts.map(|j| self.v[j as usize]);
+        Some(([0, 1, 2].map(|k| l[0] * a[k] + l[1] * b[k] + l[2] * d[k]), t))
     }
 
     pub fn is_bijective(&self) -> bool {

@@ -32,6 +32,7 @@ use crate::geometry::quality::{mesh_quality, sigma, tet_quality, TetQuality};
 use crate::geometry::tet_mesh::boundary_faces;
 use crate::geometry::{bbox_diagonal, cross, dot, norm, sub, Point3};
 use rayon::prelude::*;
+use std::cell::Cell;
 use std::cmp::Ordering;
 use std::time::Instant;
 
@@ -287,7 +288,7 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                     let floor = node_floor(state.floor, opts, pts[v as usize], submesh.opposite(v), &pts);
                     let ctx = NodeContext { node: v, opposite: submesh.opposite(v), points: &pts, metric: opts.metric, power: opts.power, delta, floor };
                     let normals = node_faces[v as usize].iter().map(|f| face_normal(&pts, f)).collect();
-                    let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals };
+                    let p = SlidingNode { ctx, chart, faces: &node_faces[v as usize], normals, last_point: Cell::new(None), last_jacobian: Cell::new(None) };
                     let r = minimise(&p, u, h, &opts.newton);
                     // A move the chart refuses is halved towards u while it stays admissible.
                     let mut y = r.y;
@@ -304,8 +305,9 @@ pub fn untangle_and_smooth(points: &[Point3], tets: &[[u32; 4]], fixed: &[bool],
                     if y == u || !chart.accepts(v, y) {
                         return None;
                     }
-                    let moved = if y == r.y { r.moved } else { norm(sub(chart.point(v, y)?, pts[v as usize])) };
-                    Some((v, chart.point(v, y)?, Some(y), moved / h))
+                    let x = p.point(&y)?;
+                    let moved = if y == r.y { r.moved } else { norm(sub(x, pts[v as usize])) };
+                    Some((v, x, Some(y), moved / h))
                 } else {
                     // The first Newton evaluation at x0 gives the star's minimum the floor needs.
                     let x0 = pts[v as usize];
@@ -666,9 +668,39 @@ struct SlidingNode<'a> {
     faces: &'a [[u32; 3]],
     /// Normals of `faces` at the start of the visit: no boundary face may flip over.
     normals: Vec<Point3>,
+    /// The chart's last point and Jacobian, keyed by the parameter's bits: the Newton step asks
+    /// for the Jacobian at the start four times (gradient, step cap, move length) and the line
+    /// search for each trial's point twice (value, admissibility), each a Pi evaluation, and
+    /// the node's neighbours do not move during its visit.
+    last_point: Cell<Option<([u64; 2], Option<Point3>)>>,
+    last_jacobian: Cell<Option<([u64; 2], Option<[Point3; 2]>)>>,
 }
 
 impl SlidingNode<'_> {
+    fn point(&self, y: &[f64; 2]) -> Option<Point3> {
+        let key = y.map(f64::to_bits);
+        match self.last_point.get() {
+            Some((k, x)) if k == key => x,
+            _ => {
+                let x = self.chart.point(self.ctx.node, *y);
+                self.last_point.set(Some((key, x)));
+                x
+            }
+        }
+    }
+
+    fn jacobian(&self, y: &[f64; 2]) -> Option<[Point3; 2]> {
+        let key = y.map(f64::to_bits);
+        match self.last_jacobian.get() {
+            Some((k, j)) if k == key => j,
+            _ => {
+                let j = self.chart.jacobian(self.ctx.node, *y);
+                self.last_jacobian.set(Some((key, j)));
+                j
+            }
+        }
+    }
+
     fn faces_keep_side(&self, x: Point3) -> bool {
         let v = self.ctx.node;
         self.faces.iter().zip(&self.normals).all(|(f, n0)| {
@@ -681,8 +713,8 @@ impl SlidingNode<'_> {
 impl LocalProblem<2> for SlidingNode<'_> {
     fn eval(&self, y: &[f64; 2]) -> Option<(f64, [f64; 2], [[f64; 2]; 2])> {
         let c = &self.ctx;
-        let x = self.chart.point(c.node, *y)?;
-        let j = self.chart.jacobian(c.node, *y)?;
+        let x = self.point(y)?;
+        let j = self.jacobian(y)?;
         let k = node_objective(c.metric, x, c.opposite, c.points, c.delta, c.power)?;
         let mut g = [0.0; 2];
         let mut h = [[0.0; 2]; 2];
@@ -696,10 +728,10 @@ impl LocalProblem<2> for SlidingNode<'_> {
         Some((k.value, g, h))
     }
     fn value(&self, y: &[f64; 2]) -> Option<f64> {
-        self.ctx.value_at(self.chart.point(self.ctx.node, *y)?)
+        self.ctx.value_at(self.point(y)?)
     }
     fn admissible(&self, y: &[f64; 2]) -> bool {
-        match self.chart.point(self.ctx.node, *y) {
+        match self.point(y) {
             // While tangled (the rescue phase) a folded boundary face must be free to flip
             // back; on a valid mesh no boundary face may fold over.
             Some(x) => self.ctx.admissible_at(x) && (self.ctx.delta > 0.0 || self.faces_keep_side(x)),
@@ -707,7 +739,7 @@ impl LocalProblem<2> for SlidingNode<'_> {
         }
     }
     fn step_length(&self, y: &[f64; 2], d: &[f64; 2]) -> f64 {
-        match self.chart.jacobian(self.ctx.node, *y) {
+        match self.jacobian(y) {
             Some(j) => norm(std::array::from_fn(|i| j[0][i] * d[0] + j[1][i] * d[1])),
             None => f64::INFINITY,
         }
