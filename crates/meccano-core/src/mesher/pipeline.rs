@@ -302,6 +302,12 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
     // The first map's failure, the one reported when every map fails.
     let mut first_failure: Option<MeccanoError> = None;
     let mut next = Some(param.clone());
+    // The rank of the map tried, and the current labelling's solved orientations by rank
+    // (a later rank solves only its own orientation again: the same map bit for bit).
+    let mut rank = param.orientation_rank;
+    let mut ranked: Vec<usize> = Vec::new();
+    // The labellings still to try, the current one first.
+    let mut labellings = param.labellings.clone();
     while let Some(popts) = next.take() {
         let t = Instant::now();
         let map = match crate::param::parameterize(v, f, &popts) {
@@ -310,8 +316,13 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
             // No later labelling gives a valid map.
             Err(_) => break,
         };
+        if popts.candidate.is_none() {
+            ranked = map.stats.ranked_candidates.clone();
+            let used = popts.labellings.iter().position(|l| l.name() == map.stats.labelling).unwrap_or(0);
+            labellings = popts.labellings[used..].to_vec();
+        }
         param_seconds += t.elapsed().as_secs_f64();
-        progress("param", popts.orientation_rank + 1, map.stats.orientations_valid);
+        progress("param", rank + 1, ranked.len());
         tried += 1;
         orientations_left -= 1;
         let budget = match &first_failure {
@@ -320,7 +331,7 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
         };
         match mesh_solid(&map, v, f, &MeshOptions { max_leaves: budget, ..*opts }, progress) {
             Ok(mut out) => {
-                out.orientation_rank = popts.orientation_rank;
+                out.orientation_rank = rank;
                 out.mean_conformal_distortion = map.stats.mean_conformal_distortion;
                 out.times.param = param_seconds;
                 out.times.total = t_all.elapsed().as_secs_f64();
@@ -333,12 +344,13 @@ fn mesh_surface_in_frame(v: &[Point3], f: &[[u32; 3]], param: &crate::param::Par
                 // least distorted map of the next labelling in `param.labellings` that gives one
                 // (a sphere of needle fans: every Tutte-sphere map folds beside the poles, the
                 // flow's meshes; docs/parts/mesher.md).
-                let used = popts.labellings.iter().position(|l| l.name() == map.stats.labelling).unwrap_or(popts.labellings.len());
-                next = if orientations_left > 0 && popts.orientation_rank + 1 < map.stats.orientations_valid {
-                    Some(crate::param::ParamOptions { orientation_rank: popts.orientation_rank + 1, ..popts })
-                } else if used + 1 < popts.labellings.len() {
+                next = if orientations_left > 0 && rank + 1 < ranked.len() {
+                    rank += 1;
+                    Some(crate::param::ParamOptions { orientation_rank: 0, candidate: Some(ranked[rank]), labellings: labellings[..1].to_vec(), ..popts })
+                } else if labellings.len() > 1 {
                     orientations_left = 1;
-                    Some(crate::param::ParamOptions { orientation_rank: 0, labellings: popts.labellings[used + 1..].to_vec(), ..popts })
+                    rank = 0;
+                    Some(crate::param::ParamOptions { orientation_rank: 0, candidate: None, labellings: labellings[1..].to_vec(), ..popts })
                 } else {
                     None
                 };

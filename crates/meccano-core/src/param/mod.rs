@@ -77,6 +77,10 @@ pub struct ParamOptions {
     /// Which of the solved maps, by increasing distortion (0: the least distorted). The
     /// mesher takes the next one when a map leaves elements it cannot untangle.
     pub orientation_rank: usize,
+    /// Solve only this cube orientation of the first labelling (its index in the labelling's
+    /// orientation order, as [`ParamStats::ranked_candidates`] gives it): the same map bit for
+    /// bit as the rank that found it, without solving the others again (the mesher's retries).
+    pub candidate: Option<usize>,
 }
 
 impl Default for ParamOptions {
@@ -90,6 +94,7 @@ impl Default for ParamOptions {
             labellings: vec![Labelling::TutteSphere, Labelling::Flow, Labelling::Central],
             orientations_solved: 6,
             orientation_rank: 0,
+            candidate: None,
         }
     }
 }
@@ -111,6 +116,9 @@ pub struct ParamStats {
     pub orientations_solved: usize,
     pub orientations_valid: usize,
     pub mean_conformal_distortion: f64,
+    /// The solved maps' cube orientations (indices in the labelling's orientation order),
+    /// least distorted first: `ranked_candidates[r]` is the map of rank r.
+    pub ranked_candidates: Vec<usize>,
     /// Patches that needed the uniform-weight fallback to be one-to-one.
     pub uniform_fallback: Vec<Face>,
     /// Time spent computing spherical (or radial) images, over all labellings tried.
@@ -161,7 +169,7 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // map is least distorted is kept: the patch layout decides the mesh's quality (nefertiti,
     // default tolerance: area-weighted distortion 1.62 -> mean q1 0.607, 1.34 -> 0.751).
     let mut errors = Vec::new();
-    let mut solved_maps: Vec<(f64, patches::Decomposition, Solved)> = Vec::new();
+    let mut solved_maps: Vec<(f64, usize, patches::Decomposition, Solved)> = Vec::new();
     for &lab in &opts.labellings {
         let t0 = Instant::now();
         let dirs = match lab {
@@ -189,16 +197,19 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
             (scored, seconds)
         };
         let t2 = Instant::now();
-        let visited = patches::map_decompositions(v, f, &he, &dirs, &opts.patches, opts.orientations_solved.max(1), &work);
+        let visited = match opts.candidate {
+            Some(k) => patches::map_decomposition_at(v, f, &he, &dirs, &opts.patches, k, &work).map(|t| vec![(k, t)]),
+            None => patches::map_decompositions(v, f, &he, &dirs, &opts.patches, opts.orientations_solved.max(1), &work),
+        };
         stats.seconds_patches += t2.elapsed().as_secs_f64();
         let mut failure = None;
         let solved = match visited {
             Ok(outcomes) => {
                 let n = outcomes.len();
-                for (scored, seconds) in outcomes {
+                for (k, (scored, seconds)) in outcomes {
                     stats.seconds_solve += seconds;
                     match scored {
-                        Ok(m) => solved_maps.push(m),
+                        Ok((score, d, s)) => solved_maps.push((score, k, d, s)),
                         Err(e) => failure = Some(e),
                     }
                 }
@@ -222,10 +233,11 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // Stable sort: equal scores keep the patch-balance order.
     solved_maps.sort_by(|a, b| a.0.total_cmp(&b.0));
     stats.orientations_valid = solved_maps.len();
+    stats.ranked_candidates = solved_maps.iter().map(|m| m.1).collect();
     if opts.orientation_rank >= solved_maps.len() {
         return Err(MeccanoError::InvalidInput(format!("orientation rank {} asked, but only {} cube orientations gave a valid map", opts.orientation_rank, solved_maps.len())));
     }
-    let (score, mut d, solved) = solved_maps.swap_remove(opts.orientation_rank);
+    let (score, _, mut d, solved) = solved_maps.swap_remove(opts.orientation_rank);
     drop(solved_maps);
     stats.splits = d.splits;
     stats.rejected_labellings = d.rejected;

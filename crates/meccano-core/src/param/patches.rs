@@ -91,9 +91,10 @@ pub fn for_each_decomposition(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphe
 
 /// `work` applied to the first `want` valid decompositions of [`for_each_decomposition`]'s
 /// order, the same ones and in the same order, but built and worked on in parallel (the
-/// orientations are independent: each is its own cut, patches and solve). Fails with a typed
-/// error if none was valid.
-pub fn map_decompositions<T: Send>(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, want: usize, work: &(dyn Fn(Decomposition) -> T + Sync)) -> Result<Vec<T>> {
+/// orientations are independent: each is its own cut, patches and solve), each with its
+/// candidate's index in that order (for [`map_decomposition_at`]). Fails with a typed error if
+/// none was valid.
+pub fn map_decompositions<T: Send>(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, want: usize, work: &(dyn Fn(Decomposition) -> T + Sync)) -> Result<Vec<(usize, T)>> {
     use rayon::prelude::*;
     let c = Candidates::new(v, f, he, sphere, opts);
     let mut reasons = Vec::new();
@@ -104,20 +105,35 @@ pub fn map_decompositions<T: Send>(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges,
         let batch = (want - out.len()).max(rayon::current_num_threads()).min(c.rotations.len() - next);
         let results: Vec<Result<std::result::Result<T, String>>> =
             (next..next + batch).into_par_iter().map(|k| Ok(c.decompose(k)?.map(work))).collect();
+        let first = next;
         next += batch;
-        for r in results {
+        for (k, r) in (first..).zip(results) {
             // Past the wanted ones: what the serial order would never have reached.
             if out.len() >= want {
                 break;
             }
             match r? {
-                Ok(t) => out.push(t),
+                Ok(t) => out.push((k, t)),
                 Err(why) => reasons.push(why),
             }
         }
     }
     let visited = out.len();
     c.none_valid(visited, reasons).map(|_| out)
+}
+
+/// `work` applied to candidate `k` of [`map_decompositions`]'s order alone (the same
+/// decomposition bit for bit, without cutting and solving the others); an error if that
+/// orientation's labelling is not valid.
+pub fn map_decomposition_at<T>(v: &[Point3], f: &[[u32; 3]], he: &HalfEdges, sphere: &[Point3], opts: &PatchOptions, k: usize, work: &dyn Fn(Decomposition) -> T) -> Result<T> {
+    let c = Candidates::new(v, f, he, sphere, opts);
+    if k >= c.rotations.len() {
+        return Err(MeccanoError::InvalidInput(format!("cube orientation {k} asked, but there are {}", c.rotations.len())));
+    }
+    match c.decompose(k)? {
+        Ok(d) => Ok(work(d)),
+        Err(why) => Err(MeccanoError::ParameterizationFailed(format!("cube orientation {k}: {why}"))),
+    }
 }
 
 /// The cube orientations of one spherical image, from the most balanced down.

@@ -236,3 +236,26 @@ fn the_least_distorted_orientation_is_kept() {
     let overall = m.distortion()[6].conformal.mean;
     assert!((overall - best.0).abs() < 0.2 * best.0, "{overall} vs {}", best.0);
 }
+
+/// A later rank's map solved on its own (`candidate`, as the mesher's retries ask for it) is
+/// the map that rank gives when all the orientations are solved, bit for bit.
+#[test]
+fn one_ranked_orientation_solved_alone_is_the_same_map() {
+    let (v, f) = surface("fandisk");
+    let all = ParamOptions { orientations_solved: 3, ..ParamOptions::default() };
+    let first = parameterize(&v, &f, &all).unwrap();
+    assert_eq!(first.stats.ranked_candidates.len(), first.stats.orientations_valid);
+    assert!(first.stats.orientations_valid >= 2);
+    for rank in 0..first.stats.orientations_valid {
+        let ranked = parameterize(&v, &f, &ParamOptions { orientation_rank: rank, ..all.clone() }).unwrap();
+        let alone = parameterize(&v, &f, &ParamOptions { candidate: Some(first.stats.ranked_candidates[rank]), ..all.clone() }).unwrap();
+        assert_eq!(alone.stats.orientations_solved, 1);
+        assert_eq!(alone.stats.mean_conformal_distortion.to_bits(), ranked.stats.mean_conformal_distortion.to_bits(), "rank {rank}");
+        assert_eq!(alone.rotation, ranked.rotation);
+        assert_eq!(alone.f, ranked.f);
+        assert!(alone.uvw.iter().zip(&ranked.uvw).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)), "rank {rank}");
+    }
+    // The ranks are different maps (so the test can tell them apart).
+    let second = parameterize(&v, &f, &ParamOptions { orientation_rank: 1, ..all.clone() }).unwrap();
+    assert_ne!(second.rotation, first.rotation);
+}
