@@ -137,9 +137,11 @@ pub fn surface_samples(points: &[Point3], faces: &[[u32; 3]]) -> Vec<Point3> {
 /// triangle centroids of each: (max over A's samples of the distance to B, the same from B to A).
 pub fn sampled_hausdorff(a_points: &[Point3], a_faces: &[[u32; 3]], b_points: &[Point3], b_faces: &[[u32; 3]]) -> (f64, f64) {
     let max = |v: Vec<f64>| v.into_iter().fold(0.0f64, f64::max);
-    let ab = max(TriangleIndex::new(b_points, b_faces).distances(&surface_samples(a_points, a_faces)));
-    let ba = max(TriangleIndex::new(a_points, a_faces).distances(&surface_samples(b_points, b_faces)));
-    (ab, ba)
+    // The two directions are independent, and each R-tree is built on one thread.
+    rayon::join(
+        || max(TriangleIndex::new(b_points, b_faces).distances(&surface_samples(a_points, a_faces))),
+        || max(TriangleIndex::new(a_points, a_faces).distances(&surface_samples(b_points, b_faces))),
+    )
 }
 
 #[cfg(test)]

@@ -580,10 +580,20 @@ fn finish(
 
     let t = Instant::now();
     let mesh = TetMesh::new(outcome.points, tets)?;
-    let report = mesh_report(&mesh, false);
-    let (surf_v, surf_f) = boundary_surface(&mesh.points, &mesh.tets);
-    let hausdorff = sampled_hausdorff(&surf_v, &surf_f, surface_v, surface_f);
-    let hausdorff_bound = boundary_bound(index, &unit, &mesh.points, &mesh.tets)?;
+    // Three independent measurements of the finished mesh.
+    let (report, (hausdorff, hausdorff_bound)) = rayon::join(
+        || mesh_report(&mesh, false),
+        || {
+            rayon::join(
+                || {
+                    let (surf_v, surf_f) = boundary_surface(&mesh.points, &mesh.tets);
+                    sampled_hausdorff(&surf_v, &surf_f, surface_v, surface_f)
+                },
+                || boundary_bound(index, &unit, &mesh.points, &mesh.tets),
+            )
+        },
+    );
+    let hausdorff_bound = hausdorff_bound?;
     times.report = t.elapsed().as_secs_f64();
     times.total = t_all.elapsed().as_secs_f64();
     progress("report", 1, 1);

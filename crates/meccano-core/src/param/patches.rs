@@ -158,8 +158,11 @@ impl<'a> Candidates<'a> {
                 [a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]]
             })
             .collect();
-        let mut candidates: Vec<([[f64; 3]; 3], f64)> = std::iter::once(identity())
-            .chain(rotations(opts.rotations))
+        use rayon::prelude::*;
+        let all: Vec<[[f64; 3]; 3]> = std::iter::once(identity()).chain(rotations(opts.rotations)).collect();
+        // Each orientation's balance on its own (a pass over every triangle per orientation).
+        let mut candidates: Vec<([[f64; 3]; 3], f64)> = all
+            .into_par_iter()
             .map(|r| {
                 let score = min_area_fraction(&raw_labels(&centers, &r), &area);
                 (r, score)

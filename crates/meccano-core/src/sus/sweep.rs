@@ -678,27 +678,11 @@ struct SlidingNode<'a> {
 
 impl SlidingNode<'_> {
     fn point(&self, y: &[f64; 2]) -> Option<Point3> {
-        let key = y.map(f64::to_bits);
-        match self.last_point.get() {
-            Some((k, x)) if k == key => x,
-            _ => {
-                let x = self.chart.point(self.ctx.node, *y);
-                self.last_point.set(Some((key, x)));
-                x
-            }
-        }
+        remembered(&self.last_point, y, || self.chart.point(self.ctx.node, *y))
     }
 
     fn jacobian(&self, y: &[f64; 2]) -> Option<[Point3; 2]> {
-        let key = y.map(f64::to_bits);
-        match self.last_jacobian.get() {
-            Some((k, j)) if k == key => j,
-            _ => {
-                let j = self.chart.jacobian(self.ctx.node, *y);
-                self.last_jacobian.set(Some((key, j)));
-                j
-            }
-        }
+        remembered(&self.last_jacobian, y, || self.chart.jacobian(self.ctx.node, *y))
     }
 
     fn faces_keep_side(&self, x: Point3) -> bool {
@@ -707,6 +691,19 @@ impl SlidingNode<'_> {
             let p = f.map(|i| if i == v { x } else { self.ctx.points[i as usize] });
             dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), *n0) > 0.0
         })
+    }
+}
+
+/// The value `slot` holds for parameter y, or `compute()`'s, which it then holds.
+fn remembered<T: Copy>(slot: &Cell<Option<([u64; 2], T)>>, y: &[f64; 2], compute: impl FnOnce() -> T) -> T {
+    let key = y.map(f64::to_bits);
+    match slot.get() {
+        Some((k, x)) if k == key => x,
+        _ => {
+            let x = compute();
+            slot.set(Some((key, x)));
+            x
+        }
     }
 }
 
