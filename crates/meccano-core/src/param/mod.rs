@@ -82,6 +82,10 @@ pub struct ParamOptions {
     /// Stretch-minimising reweightings of the chosen map's patches ([`stretch`]; 0: the mean
     /// value map as solved).
     pub stretch_iterations: usize,
+    /// Solve only this cube orientation of the first labelling (its index in the labelling's
+    /// orientation order, as [`ParamStats::ranked_candidates`] gives it): the same map bit for
+    /// bit as the rank that found it, without solving the others again (the mesher's retries).
+    pub candidate: Option<usize>,
 }
 
 impl Default for ParamOptions {
@@ -96,6 +100,7 @@ impl Default for ParamOptions {
             orientations_solved: 6,
             orientation_rank: 0,
             stretch_iterations: 0,
+            candidate: None,
         }
     }
 }
@@ -117,6 +122,9 @@ pub struct ParamStats {
     pub orientations_solved: usize,
     pub orientations_valid: usize,
     pub mean_conformal_distortion: f64,
+    /// The solved maps' cube orientations (indices in the labelling's orientation order),
+    /// least distorted first: `ranked_candidates[r]` is the map of rank r.
+    pub ranked_candidates: Vec<usize>,
     /// Patches that needed the uniform-weight fallback to be one-to-one.
     pub uniform_fallback: Vec<Face>,
     /// Time spent computing spherical (or radial) images, over all labellings tried.
@@ -170,7 +178,7 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // map is least distorted is kept: the patch layout decides the mesh's quality (nefertiti,
     // default tolerance: area-weighted distortion 1.62 -> mean q1 0.607, 1.34 -> 0.751).
     let mut errors = Vec::new();
-    let mut solved_maps: Vec<(f64, patches::Decomposition, Solved)> = Vec::new();
+    let mut solved_maps: Vec<(f64, usize, patches::Decomposition, Solved)> = Vec::new();
     for &lab in &opts.labellings {
         let t0 = Instant::now();
         let dirs = match lab {
@@ -198,16 +206,19 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
             (scored, seconds)
         };
         let t2 = Instant::now();
-        let visited = patches::map_decompositions(v, f, &he, &dirs, &opts.patches, opts.orientations_solved.max(1), &work);
+        let visited = match opts.candidate {
+            Some(k) => patches::map_decomposition_at(v, f, &he, &dirs, &opts.patches, k, &work).map(|t| vec![(k, t)]),
+            None => patches::map_decompositions(v, f, &he, &dirs, &opts.patches, opts.orientations_solved.max(1), &work),
+        };
         stats.seconds_patches += t2.elapsed().as_secs_f64();
         let mut failure = None;
         let solved = match visited {
             Ok(outcomes) => {
                 let n = outcomes.len();
-                for (scored, seconds) in outcomes {
+                for (k, (scored, seconds)) in outcomes {
                     stats.seconds_solve += seconds;
                     match scored {
-                        Ok(m) => solved_maps.push(m),
+                        Ok((score, d, s)) => solved_maps.push((score, k, d, s)),
                         Err(e) => failure = Some(e),
                     }
                 }
@@ -231,10 +242,11 @@ pub fn parameterize(v: &[Point3], f: &[[u32; 3]], opts: &ParamOptions) -> Result
     // Stable sort: equal scores keep the patch-balance order.
     solved_maps.sort_by(|a, b| a.0.total_cmp(&b.0));
     stats.orientations_valid = solved_maps.len();
+    stats.ranked_candidates = solved_maps.iter().map(|m| m.1).collect();
     if opts.orientation_rank >= solved_maps.len() {
         return Err(MeccanoError::InvalidInput(format!("orientation rank {} asked, but only {} cube orientations gave a valid map", opts.orientation_rank, solved_maps.len())));
     }
-    let (score, mut d, solved) = solved_maps.swap_remove(opts.orientation_rank);
+    let (score, _, mut d, solved) = solved_maps.swap_remove(opts.orientation_rank);
     drop(solved_maps);
     stats.splits = d.splits;
     stats.rejected_labellings = d.rejected;
@@ -375,12 +387,30 @@ impl CubeMap {
     /// within what the coordinates can resolve of a cube far from the origin)
     /// -> surface points #P by 3 and the input triangle holding each (#P).
     pub fn pi(&self, points: &[Point3]) -> Result<(Vec<Point3>, Vec<u32>)> {
-        let q: Vec<Point3> = points.iter().map(|p| [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.edge)).collect();
-        // A cube 1 across at 1e7 has only ~2e-9 of its edge in the coordinates' last bit.
-        let far = self.origin.iter().map(|c| c.abs()).fold(self.edge, f64::max);
-        let tol = 1e-9f64.max(16.0 * f64::EPSILON * far / self.edge);
-        let (x, t) = pi::pi_unit(&self.index, &self.v, &q, tol)?;
+        let q: Vec<Point3> = points.iter().map(|&p| self.to_unit(p)).collect();
+        let (x, t) = pi::pi_unit(&self.index, &self.v, &q, self.pi_tolerance())?;
         Ok((x, t.into_iter().map(|t| self.parent[t as usize]).collect()))
+    }
+
+    /// Pi of one point (user coordinates), as [`CubeMap::pi`] maps it in a batch.
+    pub fn pi_one(&self, point: Point3) -> Result<Point3> {
+        let q = self.to_unit(point);
+        pi::pi_unit_one(&self.index, &self.v, q, self.pi_tolerance())
+            .map(|(x, _)| x)
+            .ok_or(MeccanoError::PointOffCube { index: 0, distance: pi::distance_to_boundary(q) })
+    }
+
+    /// A user point in unit-cube coordinates.
+    #[inline]
+    fn to_unit(&self, p: Point3) -> Point3 {
+        [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.edge)
+    }
+
+    /// How far off the cube boundary a point of Pi may lie, in edge lengths: a cube 1 across at
+    /// 1e7 has only ~2e-9 of its edge in the coordinates' last bit.
+    fn pi_tolerance(&self) -> f64 {
+        let far = self.origin.iter().map(|c| c.abs()).fold(self.edge, f64::max);
+        1e-9f64.max(16.0 * f64::EPSILON * far / self.edge)
     }
 
     /// Distortion per patch (faces 0..6) and overall (last entry).
