@@ -48,25 +48,29 @@ def interpolation_error2(points, tets, qpoints, at_points, at_qpoints):
     """#T: ||g - I g||^2_{L2(T)} by the degree-5 rule, I g the P1 interpolant of g (``at_points``:
     g at the nodes; ``at_qpoints``: g at ``qpoints``, the mesh's quadrature points). Also returns
     ||g||^2_{L2} by the same rule."""
-    bary, w = fem.QUADRATURE_BARYCENTRIC, fem.QUADRATURE_WEIGHTS
     vol, _ = fem.gradients(points, tets, np.zeros(len(points)))
+    wv, d, ex = _p1_difference(vol, tets, at_points, at_qpoints)
+    return (wv * d ** 2).sum(axis=1), float((wv * ex ** 2).sum())
+
+
+def _p1_difference(vol, tets, at_points, at_qpoints):
+    """The degree-5 rule's weights (#T by NQ: volume x weight), the P1 field ``at_points`` minus
+    g ``at_qpoints`` at the quadrature points, and g there (both #T by NQ)."""
+    bary, w = fem.QUADRATURE_BARYCENTRIC, fem.QUADRATURE_WEIGHTS
     ex = np.asarray(at_qpoints, dtype=np.float64).reshape(len(tets), -1)
     d = np.asarray(at_points, dtype=np.float64)[tets] @ bary.T - ex
-    wv = vol[:, None] * w[None, :]
-    return (wv * d ** 2).sum(axis=1), float((wv * ex ** 2).sum())
+    return vol[:, None] * w[None, :], d, ex
 
 
 def errors(points, tets, u, problem, t, qpoints):
     """(L2 error, H1-seminorm error) of the P1 field u against problem.exact at time t, by the
     degree-5 rule."""
-    bary, w = fem.QUADRATURE_BARYCENTRIC, fem.QUADRATURE_WEIGHTS
     vol, grad = fem.gradients(points, tets, u)
-    uq = u[tets] @ bary.T  # T by NQ
-    ex = problem.exact(qpoints, t).reshape(len(tets), -1)
-    l2 = np.sqrt((vol[:, None] * w[None, :] * (uq - ex) ** 2).sum())
+    wv, d, _ = _p1_difference(vol, tets, u, problem.exact(qpoints, t))
+    l2 = np.sqrt((wv * d ** 2).sum())
     gex = problem.exact_gradient(qpoints, t).reshape(len(tets), -1, 3)
     dg = grad[:, None, :] - gex
-    h1 = np.sqrt((vol[:, None] * w[None, :] * np.einsum("tqk,tqk->tq", dg, dg)).sum())
+    h1 = np.sqrt((wv * np.einsum("tqk,tqk->tq", dg, dg)).sum())
     return float(l2), float(h1)
 
 
