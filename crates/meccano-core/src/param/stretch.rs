@@ -15,7 +15,7 @@ use super::patches::Decomposition;
 use super::topology::HalfEdges;
 use super::validate::{self, PatchCheck};
 use crate::error::Result;
-use crate::geometry::{dot, norm, sub, cross, Point3};
+use crate::geometry::{dot, tri_area, Point3};
 use rayon::prelude::*;
 
 /// Sander's L2 stretch squared of the linear map from plane triangle p to surface triangle x
@@ -28,8 +28,14 @@ pub fn l2_stretch_squared(x: [Point3; 3], p: [[f64; 2]; 3]) -> (f64, f64) {
     (0.5 * (dot(ds, ds) + dot(dt, dt)), area)
 }
 
-fn surface_area(x: [Point3; 3]) -> f64 {
-    0.5 * norm(cross(sub(x[1], x[0]), sub(x[2], x[0])))
+/// Patch `face`'s triangles, each with its L2 stretch squared, its square area (signed) and
+/// its surface area.
+fn stretch_terms<'a>(d: &'a Decomposition, uvw: &'a [Point3], face: Face) -> impl Iterator<Item = (&'a [u32; 3], f64, f64, f64)> + 'a {
+    d.f.iter().zip(&d.label).filter(move |(_, &l)| l == face).map(move |(tri, _)| {
+        let x = tri.map(|i| d.v[i as usize]);
+        let (s2, pa) = l2_stretch_squared(x, tri.map(|i| cube::to_face(face, uvw[i as usize])));
+        (tri, s2, pa, tri_area(&d.v, tri))
+    })
 }
 
 /// The L2 stretch of patch `face`, sqrt(sum A sigma^2 / sum A) * sqrt(sum A' / sum A) with A the
@@ -37,10 +43,7 @@ fn surface_area(x: [Point3; 3]) -> f64 {
 /// more some part is squeezed. Infinite if a triangle is degenerate.
 pub fn patch_stretch(d: &Decomposition, uvw: &[Point3], face: Face) -> f64 {
     let (mut num, mut area, mut param) = (0.0, 0.0, 0.0);
-    for (tri, _) in d.f.iter().zip(&d.label).filter(|(_, &l)| l == face) {
-        let x = tri.map(|i| d.v[i as usize]);
-        let (s2, pa) = l2_stretch_squared(x, tri.map(|i| cube::to_face(face, uvw[i as usize])));
-        let a = surface_area(x);
+    for (_, s2, pa, a) in stretch_terms(d, uvw, face) {
         num += a * s2;
         area += a;
         param += pa;
@@ -133,10 +136,7 @@ pub fn reduce_stretch(d: &Decomposition, he: &HalfEdges, uvw: &[Point3], weights
 fn divide_by_vertex_stretch(d: &Decomposition, uvw: &[Point3], face: Face, scale: &mut [f64]) {
     let mut num = vec![0.0; d.v.len()];
     let mut den = vec![0.0; d.v.len()];
-    for (tri, _) in d.f.iter().zip(&d.label).filter(|(_, &l)| l == face) {
-        let x = tri.map(|i| d.v[i as usize]);
-        let (s2, _) = l2_stretch_squared(x, tri.map(|i| cube::to_face(face, uvw[i as usize])));
-        let a = surface_area(x);
+    for (tri, s2, _, a) in stretch_terms(d, uvw, face) {
         for &i in tri {
             num[i as usize] += a * s2;
             den[i as usize] += a;
